@@ -1,0 +1,32 @@
+# Two commands set up and use a fresh machine:  make run  and  make test.
+PY ?= python3
+VENV := .venv
+BIN := $(VENV)/bin
+STAMP := $(VENV)/.installed
+
+.PHONY: run test lint format clean
+
+$(STAMP): pyproject.toml
+	test -x $(BIN)/python || $(PY) -m venv $(VENV)
+	$(BIN)/python -m pip install --quiet --upgrade pip
+	$(BIN)/python -m pip install --quiet -e ".[test]"
+	touch $(STAMP)
+
+## make run: set up .venv if needed and run the default scenario (out/paper_edes05/)
+run: $(STAMP)
+	$(BIN)/lipwalk run
+
+## make test: set up .venv if needed, lint, then the whole test suite
+test: $(STAMP)
+	$(BIN)/ruff check lipwalk_drake tests
+	MPLBACKEND=Agg $(BIN)/python -m pytest -q
+
+lint: $(STAMP)
+	$(BIN)/ruff check lipwalk_drake tests
+	$(BIN)/ruff format --check lipwalk_drake tests
+
+format: $(STAMP)
+	$(BIN)/ruff format lipwalk_drake tests
+
+clean:
+	rm -rf $(VENV) out .pytest_cache

@@ -1,0 +1,1 @@
+"""lipwalk_drake: Drake implementation of online LIP biped walking with contact consistency."""

@@ -1,0 +1,251 @@
+"""Build the whole systems diagram from a scenario: plant, contact, push, controller, logs.
+
+``build_diagram(scenario)`` is the one place where systems are created and wired. Every system
+has a name, so the Graphviz picture (``diagram.GetGraphvizString()``) reads well.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+import numpy as np
+from pydrake.geometry import (
+    AddCompliantHydroelasticProperties,
+    AddContactMaterial,
+    AddRigidHydroelasticProperties,
+    Box,
+    Meshcat,
+    MeshcatParams,
+    MeshcatVisualizer,
+    MeshcatVisualizerParams,
+    ProximityProperties,
+    RoleAssign,
+    SceneGraph,
+)
+from pydrake.math import RigidTransform
+from pydrake.multibody.parsing import Parser
+from pydrake.multibody.plant import (
+    AddMultibodyPlant,
+    CoulombFriction,
+    MultibodyPlant,
+    MultibodyPlantConfig,
+)
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.controllers import PidController
+from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
+
+from lipwalk_drake import model
+from lipwalk_drake.scenario import Scenario
+from lipwalk_drake.systems.contact import FootContactForceReporter
+from lipwalk_drake.systems.push import TorsoPushSource
+
+__all__ = ["BuiltDiagram", "build_diagram", "initial_state", "make_meshcat"]
+
+
+@dc.dataclass
+class BuiltDiagram:
+    """What ``build_diagram`` returns: the diagram and handles to its parts."""
+
+    diagram: Diagram
+    plant: MultibodyPlant
+    scene_graph: SceneGraph
+    systems: dict[str, LeafSystem]
+    loggers: dict[str, VectorLogSink]
+    meshcat: Meshcat | None
+    visualizer: MeshcatVisualizer | None
+    scenario: Scenario
+
+
+def make_meshcat() -> Meshcat:
+    """A Meshcat server on loopback, on the first free port Drake finds (7000-7099)."""
+    params = MeshcatParams()
+    params.host = "localhost"
+    return Meshcat(params)
+
+
+def add_biped(plant: MultibodyPlant) -> None:
+    """Parse ``models/biped.urdf`` through ``models/package.xml`` (``package://`` URI)."""
+    parser = Parser(plant)
+    parser.package_map().AddPackageXml(str(model.models_dir() / "package.xml"))
+    parser.AddModels(url=model.MODEL_URL)
+
+
+def _add_ground(plant: MultibodyPlant, scenario: Scenario) -> None:
+    c = scenario.contact
+    props = ProximityProperties()
+    AddContactMaterial(
+        dissipation=c.hunt_crossley_dissipation,
+        point_stiffness=2.0 * c.point_stiffness,  # in series: k_eff = k
+        friction=CoulombFriction(c.mu, c.mu),
+        properties=props,
+    )
+    props.AddProperty("material", "relaxation_time", c.relaxation_time)
+    AddRigidHydroelasticProperties(properties=props)
+    # A large box rather than a HalfSpace: the same contact for point and hydroelastic, and
+    # no warning from Drake's deformable-contact registration about rigid half spaces.
+    plant.RegisterCollisionGeometry(
+        plant.world_body(),
+        RigidTransform([0.0, 0.0, -0.5]),
+        Box(400.0, 4.0, 1.0),
+        "ground_collision",
+        props,
+    )
+    plant.RegisterVisualGeometry(
+        plant.world_body(),
+        RigidTransform([0.0, 0.0, -0.005]),
+        Box(60.0, 1.0, 0.01),
+        "ground_visual",
+        np.array([0.55, 0.6, 0.55, 1.0]),
+    )
+
+
+def _plant_config(scenario: Scenario) -> MultibodyPlantConfig:
+    return MultibodyPlantConfig(
+        time_step=scenario.plant.time_step,
+        contact_model=scenario.plant.contact_model,
+        discrete_contact_approximation=scenario.plant.discrete_contact_approximation,
+    )
+
+
+def _set_foot_contact(plant: MultibodyPlant, scene_graph: SceneGraph, scenario: Scenario) -> None:
+    """Give each foot sphere the scenario's contact material (replacing the URDF defaults):
+    friction, point stiffness, dissipation, and a compliant hydroelastic modulus."""
+    c = scenario.contact
+    for name in model.SHANK_BODIES:
+        for gid in plant.GetCollisionGeometriesForBody(plant.GetBodyByName(name)):
+            props = ProximityProperties()
+            AddContactMaterial(
+                dissipation=c.hunt_crossley_dissipation,
+                point_stiffness=2.0 * c.point_stiffness,  # in series: k_eff = k
+                friction=CoulombFriction(c.mu, c.mu),
+                properties=props,
+            )
+            props.AddProperty("material", "relaxation_time", c.relaxation_time)
+            AddCompliantHydroelasticProperties(
+                resolution_hint=c.resolution_hint,
+                hydroelastic_modulus=c.hydroelastic_modulus,
+                properties=props,
+            )
+            scene_graph.AssignRole(plant.get_source_id(), gid, props, RoleAssign.kReplace)
+
+
+def initial_state(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
+    """Initial plant positions and velocities (Table 2 unless the scenario gives them)."""
+    q0 = np.array(scenario.initial.q) if scenario.initial.q else model.table2_positions()
+    v0 = np.array(scenario.initial.v) if scenario.initial.v else np.zeros(model.NV)
+    return q0, v0
+
+
+def _add_hold_controller(builder: DiagramBuilder, plant: MultibodyPlant, scenario: Scenario):
+    """Stand-in: Drake's compiled PidController holding the initial joint angles (mode "hold").
+
+    Not a walking controller; it is the "bare plant driven by a compiled PD" reference.
+    """
+    q0, _ = initial_state(scenario)
+    joints = [model.Q_RHIP, model.Q_RKNEE, model.Q_LHIP, model.Q_LKNEE]
+    projection = np.zeros((8, 2 * model.NQ))
+    for i, j in enumerate(joints):
+        projection[i, j] = 1.0
+        projection[4 + i, model.NQ + j] = 1.0
+    kp = np.full(4, 2000.0)
+    kd = np.full(4, 60.0)
+    pid = builder.AddNamedSystem(
+        "joint_pd_standin",
+        PidController(state_projection=projection, kp=kp, ki=np.zeros(4), kd=kd),
+    )
+    target = builder.AddNamedSystem(
+        "joint_targets", ConstantVectorSource(np.concatenate([q0[joints], np.zeros(4)]))
+    )
+    builder.Connect(plant.get_state_output_port(), pid.get_input_port_estimated_state())
+    builder.Connect(target.get_output_port(), pid.get_input_port_desired_state())
+    builder.Connect(pid.get_output_port_control(), plant.get_actuation_input_port())
+    return {"joint_pd_standin": pid}, pid.get_output_port_control()
+
+
+def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> BuiltDiagram:
+    """Build the diagram of ``scenario``.
+
+    Args:
+        scenario: a validated scenario.
+        meshcat: where to draw; ``None`` creates a loopback Meshcat when
+            ``scenario.output.meshcat`` is true, and draws nothing otherwise.
+    """
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(_plant_config(scenario), builder)
+    add_biped(plant)
+    _set_foot_contact(plant, scene_graph, scenario)
+    _add_ground(plant, scenario)
+    plant.Finalize()
+
+    systems: dict[str, LeafSystem] = {}
+    contact = builder.AddNamedSystem("foot_contact", FootContactForceReporter(plant))
+    builder.Connect(plant.get_contact_results_output_port(), contact.get_input_port(0))
+    systems["foot_contact"] = contact
+
+    push = builder.AddNamedSystem("torso_push", TorsoPushSource(plant, scenario.pushes))
+    builder.Connect(
+        push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port()
+    )
+    systems["torso_push"] = push
+
+    if scenario.controller.mode == "hold":
+        ctrl_systems, actuation_port = _add_hold_controller(builder, plant, scenario)
+    else:
+        from lipwalk_drake.systems.walking import add_walking_controller
+
+        ctrl_systems = add_walking_controller(
+            builder, plant, scenario, contact.GetOutputPort("foot_forces_W")
+        )
+        actuation_port = ctrl_systems["task_space_controller"].GetOutputPort("actuation")
+    systems.update(ctrl_systems)
+
+    period = scenario.output.log_period
+    loggers: dict[str, VectorLogSink] = {}
+
+    def log(name: str, port) -> None:
+        sink = LogVectorOutput(port, builder, period)
+        sink.set_name(f"log_{name}")
+        loggers[name] = sink
+
+    log("state", plant.get_state_output_port())
+    log("tau", actuation_port)
+    log("foot_forces", contact.GetOutputPort("foot_forces_W"))
+    log("other_contacts", contact.GetOutputPort("other_contacts"))
+    log("push", push.GetOutputPort("push_force_W"))
+    planner = systems.get("lip_planner")
+    if planner is not None:
+        for name in ("stance_leg", "stance_foot_x", "step_lengths", "orbit_energy"):
+            log(name, planner.GetOutputPort(name))
+
+    visualizer = None
+    if meshcat is None and scenario.output.meshcat:
+        meshcat = make_meshcat()
+    if meshcat is not None:
+        params = MeshcatVisualizerParams(publish_period=1.0 / scenario.output.replay_fps)
+        visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+
+    diagram = builder.Build()
+    diagram.set_name(f"lipwalk_{scenario.name}")
+    return BuiltDiagram(
+        diagram=diagram,
+        plant=plant,
+        scene_graph=scene_graph,
+        systems=systems,
+        loggers=loggers,
+        meshcat=meshcat,
+        visualizer=visualizer,
+        scenario=scenario,
+    )
+
+
+def make_simulator(built: BuiltDiagram) -> Simulator:
+    """A Simulator at the scenario's initial state (discrete plant: no integrator settings)."""
+    simulator = Simulator(built.diagram)
+    context = simulator.get_mutable_context()
+    plant_context = built.plant.GetMyMutableContextFromRoot(context)
+    q0, v0 = initial_state(built.scenario)
+    built.plant.SetPositions(plant_context, q0)
+    built.plant.SetVelocities(plant_context, v0)
+    simulator.Initialize()
+    return simulator

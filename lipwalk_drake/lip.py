@@ -1,0 +1,224 @@
+"""2D linear inverted pendulum (LIP) math of paper sections 2.1-2.2 and appendices A, B.
+
+All positions are in the stance-foot frame: origin at the point foot, x forward (m), the
+point mass at constant height ``y0`` (m) above the ground. Velocities are m/s, times s,
+orbit energies J/kg (i.e. m^2/s^2, energy per unit mass). ``g`` is the gravitational
+acceleration in m/s^2.
+
+Scalar functions use :mod:`math` (they run in a 1 kHz control loop); only :func:`lip_state`
+and :func:`simulate_steps` return numpy arrays.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+GRAVITY = 9.81
+"""Default gravitational acceleration, m/s^2."""
+
+LO = 0.6
+"""Lower foot-placement clamp of eq (18), as a fraction of X."""
+
+HI = 1.6
+"""Upper foot-placement clamp of eq (18), as a fraction of X."""
+
+
+def orbit_energy(x: float, xdot: float, y0: float, g: float = GRAVITY) -> float:
+    """Orbit energy E = xdot^2/2 - g x^2 / (2 y0), eq (3).
+
+    ``x`` is the point-mass position relative to the stance foot (m), ``xdot`` its velocity
+    (m/s), ``y0`` the pendulum height (m). Returns J/kg.
+    """
+    return 0.5 * xdot * xdot - 0.5 * g / y0 * x * x
+
+
+def step_trigger(mu: float, y0: float, ratio: float = 0.5) -> float:
+    """Step-trigger distance X = ratio * mu * y0 (m), eq (11) (paper: ratio = 0.5).
+
+    ``mu`` is the friction coefficient (-), ``y0`` the pendulum height (m). A step is taken
+    when the hip reaches x = X in the stance-foot frame; eq (10) requires |x| < mu y0.
+    """
+    return ratio * mu * y0
+
+
+def time_constant(y0: float, g: float = GRAVITY) -> float:
+    """LIP time constant Tc = sqrt(y0 / g) (s), defined below eq (45)."""
+    return math.sqrt(y0 / g)
+
+
+def xdot_max(X: float, t_min: float, y0: float, g: float = GRAVITY) -> float:
+    """Maximum permitted hip velocity at x = +-X (m/s), eq (48).
+
+    It is the speed with which the LIP travels from -X to X (m) in exactly ``t_min`` (s),
+    eq (47). ``t_min`` is the shortest permitted stance duration.
+    """
+    tc = math.sqrt(y0 / g)
+    e = math.exp(t_min / tc)
+    return (e + 1.0) * X / ((e - 1.0) * tc)
+
+
+def e_max(X: float, t_min: float, y0: float, g: float = GRAVITY) -> float:
+    """Upper limit of the orbit energy (J/kg), eq (12) = eq (49).
+
+    E_max = 2 g X^2 e^(t_min/Tc) / (y0 (e^(t_min/Tc) - 1)^2); it is the orbit energy (3) of
+    the state (X, xdot_max) of eq (48). ``X`` in m, ``t_min`` in s, ``y0`` in m.
+    """
+    e = math.exp(t_min / math.sqrt(y0 / g))
+    return 2.0 * g * X * X * e / (y0 * (e - 1.0) ** 2)
+
+
+def energy_change(X: float, L: float, y0: float, g: float = GRAVITY) -> float:
+    """Orbit-energy change of an instantaneous step, dE = g (X^2 - L^2) / (2 y0), eq (6).
+
+    ``X`` is the hip position relative to the old foot at the step (m), ``L`` the distance
+    from the hip to the new foot (m, new foot ahead of the hip). Returns J/kg.
+    """
+    return 0.5 * g / y0 * (X * X - L * L)
+
+
+def ea(E_minus: float, X: float, E_des: float, y0: float, g: float = GRAVITY) -> float:
+    """E_a of eq (15) (m^2): the squared foot distance that would give E+ = E_des.
+
+    E_a = (2 y0 / g) (E^- + g X^2 / (2 y0) - E_des), where by eq (13)
+    E^- = xdot(x=0)^2 / 2 is the orbit energy (J/kg) of the current stance. ``X`` in m.
+    """
+    return 2.0 * y0 / g * (E_minus - E_des) + X * X
+
+
+def foot_placement_from_energy(
+    E_minus: float,
+    X: float,
+    E_des: float,
+    y0: float,
+    g: float = GRAVITY,
+    lo: float = LO,
+    hi: float = HI,
+) -> float:
+    """Desired foot distance ahead of the hip L_des (m), eqs (15) and (18).
+
+    ``E_minus`` is the current orbit energy (J/kg, eq 4/13), ``X`` the step trigger (m),
+    ``E_des`` the desired orbit energy (J/kg). Cases of eq (18): lo X if E_a <= 0 or
+    sqrt(E_a) <= lo X; hi X if sqrt(E_a) >= hi X; sqrt(E_a) otherwise.
+    """
+    a = 2.0 * y0 / g * (E_minus - E_des) + X * X
+    if a <= 0.0:
+        return lo * X
+    return min(max(math.sqrt(a), lo * X), hi * X)
+
+
+def foot_placement(
+    xdot_c: float,
+    X: float,
+    E_des: float,
+    y0: float,
+    g: float = GRAVITY,
+    lo: float = LO,
+    hi: float = HI,
+) -> float:
+    """Desired foot distance L_des (m) from the hip velocity at x = X, eqs (13), (15), (18).
+
+    ``xdot_c`` is the hip velocity (m/s) when it reaches the trigger ``X`` (m); the current
+    orbit energy is E^- = xdot_c^2/2 - g X^2/(2 y0) (eq 4 = eq 13).
+    """
+    e_minus = 0.5 * xdot_c * xdot_c - 0.5 * g / y0 * X * X
+    return foot_placement_from_energy(e_minus, X, E_des, y0, g, lo, hi)
+
+
+def transit_time(
+    x0: float,
+    xdot0: float,
+    x1: float,
+    xdot1: float,
+    y0: float,
+    g: float = GRAVITY,
+    rtol: float = 1e-6,
+    atol: float = 1e-9,
+) -> float:
+    """Time (s) for the LIP to go from state (x0, xdot0) to (x1, xdot1), eq (45).
+
+    t = Tc ln((x1 + Tc xdot1) / (x0 + Tc xdot0)); positions in m (stance-foot frame),
+    velocities in m/s. Both states must have the same orbit energy, eq (46): raises
+    ValueError if |E0 - E1| > atol + rtol max(|E0|, |E1|) (J/kg), or if the logarithm's
+    argument is not positive (the states are not on one LIP trajectory branch). A negative
+    result means state 1 precedes state 0 on the trajectory.
+    """
+    e0 = 0.5 * xdot0 * xdot0 - 0.5 * g / y0 * x0 * x0
+    e1 = 0.5 * xdot1 * xdot1 - 0.5 * g / y0 * x1 * x1
+    if abs(e0 - e1) > atol + rtol * max(abs(e0), abs(e1)):
+        raise ValueError(
+            f"transit_time: states have different orbit energies (eq 46): "
+            f"E0={e0:.9g} J/kg, E1={e1:.9g} J/kg"
+        )
+    tc = math.sqrt(y0 / g)
+    num = x1 + tc * xdot1
+    den = x0 + tc * xdot0
+    if den == 0.0 or num / den <= 0.0:
+        raise ValueError(
+            f"transit_time: log argument (x1+Tc*xdot1)/(x0+Tc*xdot0) = {num!r}/{den!r} "
+            "is not positive (eq 45); the states are not on one LIP trajectory"
+        )
+    return tc * math.log(num / den)
+
+
+def lip_state(
+    x0: float, xdot0: float, t: float | np.ndarray, y0: float, g: float = GRAVITY
+) -> tuple[np.ndarray, np.ndarray]:
+    """Closed-form solution of eq (2), xddot = g x / y0, vectorised over ``t`` (s).
+
+    x(t) = x0 cosh(t/Tc) + Tc xdot0 sinh(t/Tc) (m),
+    xdot(t) = (x0/Tc) sinh(t/Tc) + xdot0 cosh(t/Tc) (m/s), Tc = sqrt(y0/g).
+    Returns arrays with the shape of ``t`` (0-d for a scalar ``t``).
+    """
+    tc = math.sqrt(y0 / g)
+    tau = np.asarray(t, dtype=float) / tc
+    c = np.cosh(tau)
+    s = np.sinh(tau)
+    return x0 * c + tc * xdot0 * s, (x0 / tc) * s + xdot0 * c
+
+
+def step_to_step(
+    E: float,
+    X: float,
+    E_des: float,
+    y0: float,
+    g: float = GRAVITY,
+    lo: float = LO,
+    hi: float = HI,
+) -> tuple[float, float]:
+    """One step of the LIP step-to-step map of Theorem 1 (appendix A).
+
+    ``E`` is the orbit energy (J/kg) before the step; the hip arrives at x = X (m) with
+    xdot_c = sqrt(2 E + g X^2 / y0) (eq 4). The foot is placed at L_des (eq 18) and the
+    new orbit energy is E+ = xdot_c^2/2 - g L_des^2/(2 y0) (eq 5). Returns (L_des, E_plus).
+    Raises ValueError if E < -g X^2 / (2 y0) (the hip can never be at x = X).
+    """
+    xdot_c_sq = 2.0 * E + g / y0 * X * X
+    if xdot_c_sq < 0.0:
+        raise ValueError(f"step_to_step: E={E!r} J/kg < -g X^2/(2 y0); the hip cannot reach x = X")
+    L = foot_placement_from_energy(E, X, E_des, y0, g, lo, hi)
+    return L, 0.5 * xdot_c_sq - 0.5 * g / y0 * L * L
+
+
+def simulate_steps(
+    E0: float,
+    X: float,
+    E_des: float,
+    y0: float,
+    n: int,
+    g: float = GRAVITY,
+    lo: float = LO,
+    hi: float = HI,
+) -> np.ndarray:
+    """Iterate :func:`step_to_step` ``n`` times from orbit energy ``E0`` (J/kg).
+
+    Returns an array of n + 1 orbit energies (J/kg): E0 followed by the energy after each
+    step (Theorem 1, appendix A, eqs 37-43).
+    """
+    out = np.empty(n + 1)
+    out[0] = e = E0
+    for k in range(1, n + 1):
+        e = step_to_step(e, X, E_des, y0, g, lo, hi)[1]
+        out[k] = e
+    return out

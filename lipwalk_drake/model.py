@@ -1,0 +1,142 @@
+"""The Table 1 biped: model file, plant indices, sign conventions and the Table 2 state.
+
+World frame W: x forward, z up, y to the robot's left. All motion is in the x-z plane; every
+joint rotates about +y, so a positive angle swings the distal (-z) end of a link toward -x.
+
+Generalized positions ``q`` (plant order, 7):
+    0 base_x      hip horizontal position in W [m]
+    1 base_z      hip height above the ground plane z = 0 [m]
+    2 base_pitch  torso pitch, paper ``theta`` [rad]; positive tips the torso top forward
+    3 right_hip   right thigh relative to torso, paper ``theta_2r`` [rad]
+    4 right_knee  right shank relative to thigh, paper ``theta_1r`` [rad]
+    5 left_hip    paper ``theta_2l`` [rad]
+    6 left_knee   paper ``theta_1l`` [rad]
+Generalized velocities ``v`` are the time derivatives of ``q`` in the same order (7).
+Actuation ``tau`` (4, N*m): right_hip, right_knee, left_hip, left_knee.
+
+The "foot point" of a leg is the shank tip, which is also the centre of the 1 cm collision
+sphere; standing on flat ground it sits ``FOOT_RADIUS`` above z = 0.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from pathlib import Path
+
+import numpy as np
+
+# --- Table 1 ---------------------------------------------------------------------------------
+TORSO_MASS = 18.84  # kg
+TORSO_LENGTH = 0.3  # m
+TORSO_INERTIA = 0.2041  # kg m^2 about the COM
+TORSO_COM = 0.1  # m above the hip
+LINK_MASS = 5.024  # kg, thigh and shank alike
+LINK_LENGTH = 0.4  # m
+LINK_INERTIA = 0.06766  # kg m^2 about the COM
+LINK_COM = 0.2  # m from the proximal joint
+TOTAL_MASS = TORSO_MASS + 4 * LINK_MASS  # 38.936 kg
+LEG_LENGTH = 2 * LINK_LENGTH  # 0.8 m, fully stretched
+FOOT_RADIUS = 0.01  # m, radius of the collision sphere at each shank tip
+
+MODEL_URL = "package://lipwalk_drake/biped.urdf"
+
+# --- plant indices (checked against the parsed plant in tests/test_model.py) ------------------
+Q_X, Q_Z, Q_PITCH, Q_RHIP, Q_RKNEE, Q_LHIP, Q_LKNEE = range(7)
+NQ = 7
+NV = 7
+NU = 4
+JOINT_NAMES = (
+    "base_x",
+    "base_z",
+    "base_pitch",
+    "right_hip",
+    "right_knee",
+    "left_hip",
+    "left_knee",
+)
+ACTUATOR_NAMES = ("right_hip_motor", "right_knee_motor", "left_hip_motor", "left_knee_motor")
+RIGHT, LEFT = 0, 1  # stance codes used in logs: 0 right, 1 left
+#: (hip, knee) position indices of each leg, indexed by RIGHT / LEFT.
+LEG_Q = ((Q_RHIP, Q_RKNEE), (Q_LHIP, Q_LKNEE))
+#: (hip, knee) actuator indices of each leg.
+LEG_U = ((0, 1), (2, 3))
+SHANK_BODIES = ("right_shank", "left_shank")
+TORSO_BODY = "torso"
+
+# --- Table 2 (right leg in stance) -----------------------------------------------------------
+TABLE2_RIGHT_KNEE = 0.7108  # theta_1r [rad]
+TABLE2_RIGHT_HIP = -0.3554  # theta_2r [rad]
+TABLE2_LEFT_KNEE = 0.9578  # theta_1l [rad]
+TABLE2_LEFT_HIP = -0.4789  # theta_2l [rad]
+
+
+def models_dir() -> Path:
+    """The repository's ``models/`` folder (holds ``package.xml`` and ``biped.urdf``).
+
+    The environment variable ``LIPWALK_MODELS_DIR`` points elsewhere when set.
+
+    Raises:
+        FileNotFoundError: naming the path looked at, when the folder or a file is missing.
+    """
+    env = os.environ.get("LIPWALK_MODELS_DIR")
+    d = Path(env) if env else Path(__file__).resolve().parent.parent / "models"
+    for name in ("package.xml", "biped.urdf"):
+        if not (d / name).is_file():
+            raise FileNotFoundError(
+                f"model file {d / name} is missing: lipwalk_drake loads the biped from the "
+                "repository's models/ folder (install with `pip install -e .` from a checkout)"
+            )
+    return d
+
+
+def table2_positions(foot_radius: float = FOOT_RADIUS) -> np.ndarray:
+    """Table 2 as plant positions ``q`` (7), right leg in stance.
+
+    The hip is put at x = 0 over the right foot point, at the height where the right foot's
+    collision sphere just touches the ground: z_hip = 0.8 cos(0.3554) + foot_radius = 0.75 +
+    radius [m].
+    """
+    q = np.zeros(NQ)
+    q[Q_RHIP] = TABLE2_RIGHT_HIP
+    q[Q_RKNEE] = TABLE2_RIGHT_KNEE
+    q[Q_LHIP] = TABLE2_LEFT_HIP
+    q[Q_LKNEE] = TABLE2_LEFT_KNEE
+    # Stance foot point relative to the hip.
+    _, dz = leg_foot_offset(q[Q_PITCH], q[Q_RHIP], q[Q_RKNEE])
+    q[Q_Z] = -dz + foot_radius
+    return q
+
+
+def leg_foot_offset(pitch: float, hip: float, knee: float) -> tuple[float, float]:
+    """Foot point minus hip, world x and z [m], for one leg (planar forward kinematics)."""
+    a1 = pitch + hip  # thigh absolute angle
+    a2 = a1 + knee  # shank absolute angle
+    dx = -LINK_LENGTH * (math.sin(a1) + math.sin(a2))
+    dz = -LINK_LENGTH * (math.cos(a1) + math.cos(a2))
+    return dx, dz
+
+
+def foot_points(q: np.ndarray) -> np.ndarray:
+    """World (x, z) of both foot points [m] as a (2, 2) array indexed [RIGHT/LEFT, x/z]."""
+    out = np.empty((2, 2))
+    for leg, (ih, ik) in enumerate(LEG_Q):
+        dx, dz = leg_foot_offset(q[Q_PITCH], q[ih], q[ik])
+        out[leg, 0] = q[Q_X] + dx
+        out[leg, 1] = q[Q_Z] + dz
+    return out
+
+
+def com_position(q: np.ndarray) -> tuple[float, float]:
+    """Whole-body centre of mass, world x and z [m] (closed-form planar kinematics)."""
+    th = q[Q_PITCH]
+    mx = TORSO_MASS * (q[Q_X] + TORSO_COM * math.sin(th))
+    mz = TORSO_MASS * (q[Q_Z] + TORSO_COM * math.cos(th))
+    for ih, ik in LEG_Q:
+        a1 = th + q[ih]
+        a2 = a1 + q[ik]
+        kx = q[Q_X] - LINK_LENGTH * math.sin(a1)
+        kz = q[Q_Z] - LINK_LENGTH * math.cos(a1)
+        mx += LINK_MASS * (q[Q_X] - LINK_COM * math.sin(a1) + kx - LINK_COM * math.sin(a2))
+        mz += LINK_MASS * (q[Q_Z] - LINK_COM * math.cos(a1) + kz - LINK_COM * math.cos(a2))
+    return mx / TOTAL_MASS, mz / TOTAL_MASS

@@ -1,0 +1,364 @@
+"""Scenario schema: one typed object that drives the CLI, notebooks, tests and sweeps.
+
+A scenario is a YAML file in ``diagrams/`` loaded with ``pydrake.common.yaml.yaml_load_typed``
+into :class:`Scenario`. Command-line overrides ``--set dotted.key=value`` go through the same
+typed loader. Every value the paper leaves open is a field with a default and its reason.
+"""
+
+import dataclasses as dc
+import math
+import typing
+from pathlib import Path
+
+from pydrake.common.yaml import yaml_dump_typed, yaml_load_data, yaml_load_typed
+
+from lipwalk_drake.control_config import ControllerConfig, PlannerConfig, SwingConfig
+
+__all__ = [
+    "ContactConfig",
+    "ControllerConfig",
+    "FallConfig",
+    "InitialState",
+    "OutputConfig",
+    "PlannerConfig",
+    "PlantConfig",
+    "Push",
+    "Scenario",
+    "ScenarioError",
+    "SwingConfig",
+    "apply_overrides",
+    "dump_scenario",
+    "load_scenario",
+]
+
+REPO_ROOT = Path(__file__).resolve().parent.parent
+DIAGRAMS_DIR = REPO_ROOT / "diagrams"
+DEFAULT_SCENARIO = DIAGRAMS_DIR / "paper_edes05.yaml"
+
+
+class ScenarioError(ValueError):
+    """A scenario that cannot be run: names the field, its value and the limit."""
+
+
+@dc.dataclass
+class PlantConfig:
+    """The discrete MultibodyPlant."""
+
+    # Time step [s]. 1 ms: the paper's 1 kHz control rate, and stable for 2e5 N/m point contact
+    # on a 39 kg robot (contact period 2*pi*sqrt(39/2e5) = 88 ms >> 1 ms).
+    time_step: float = 0.001
+    # "sap" (convex, exact Coulomb cone; default) or "similar"/"lagged" (Drake's other convex
+    # approximations). TAMSI is deprecated and not offered. "lagged" uses the previous normal
+    # force in the friction cone, so |Ft|/Fn can exceed mu at touchdown.
+    discrete_contact_approximation: str = "sap"
+    # "point" or "hydroelastic" (hydroelastic_with_fallback is accepted too).
+    contact_model: str = "point"
+
+
+@dc.dataclass
+class ContactConfig:
+    """Foot-ground contact; applied to the feet and the ground alike."""
+
+    # Coulomb friction mu (static = dynamic). 0.4: a dry rubber-on-concrete floor is 0.6-0.8;
+    # 0.4 leaves margin and keeps the longest step of eq (18), 1.6X = 0.8*mu*H = 0.24 m, inside
+    # the 0.278 m a 0.8 m leg reaches at H = 0.75 m (mu <= 0.46 for that).
+    mu: float = 0.4
+    # Effective foot-ground point-contact stiffness [N/m] (each side gets 2x, as Drake combines
+    # the two in series). 2e5: the robot's weight (382 N) sinks a foot ~2 mm.
+    point_stiffness: float = 2.0e5
+    # Hunt-Crossley dissipation [s/m] used by "similar"/"lagged". 5 s/m gives
+    # a nearly plastic touchdown at walking speeds (0.1-0.5 m/s), so the foot does not bounce.
+    hunt_crossley_dissipation: float = 5.0
+    # SAP's linear dissipation time scale [s]: on the order of the time step, a damped contact.
+    relaxation_time: float = 0.002
+    # Hydroelastic modulus of the compliant foot spheres [Pa]. 5e7 Pa: with a 1 cm sphere the
+    # weight then sinks the foot ~1-2 mm; 5e6 Pa is too soft.
+    hydroelastic_modulus: float = 5.0e7
+    # Hydroelastic mesh resolution hint for the foot spheres [m]: half the radius.
+    resolution_hint: float = 0.005
+
+
+@dc.dataclass
+class Push:
+    """A constant force applied at the torso COM, in world x and z [N], over [start, start+dur]."""
+
+    force_x: float = 100.0
+    force_z: float = 0.0
+    start: float = 2.5  # [s]
+    duration: float = 0.1  # [s]
+
+
+@dc.dataclass
+class InitialState:
+    """Initial plant state. Empty lists mean Table 2 (right leg in stance, at rest)."""
+
+    q: list[float] = dc.field(default_factory=list)  # 7 plant positions, see model.py
+    v: list[float] = dc.field(default_factory=list)  # 7 plant velocities
+
+
+@dc.dataclass
+class FallConfig:
+    """When a run counts as a fall (and stops early)."""
+
+    # Hip height over the lower foot point below which the robot has fallen [m] (issue target).
+    min_hip_height: float = 0.6
+    # Torso pitch beyond which the robot has fallen [rad] (~46 deg).
+    max_pitch: float = 0.8
+    # Stop the simulation at the first fall.
+    stop_on_fall: bool = True
+
+
+@dc.dataclass
+class OutputConfig:
+    """What a run records."""
+
+    # Record a Meshcat animation and export replay.html.
+    meshcat: bool = True
+    # Replay frame rate [1/s]: 32 fps gives ~2.4 MB for 8 s.
+    replay_fps: float = 32.0
+    # Log period [s]: 1 kHz, the control rate.
+    log_period: float = 0.001
+
+
+@dc.dataclass
+class Scenario:
+    """One simulation: model, contact, pushes, controller, duration and outputs."""
+
+    name: str = "scenario"
+    description: str = ""
+    # Simulated duration [s]; the paper shows 8 s.
+    duration: float = 8.0
+    plant: PlantConfig = dc.field(default_factory=PlantConfig)
+    contact: ContactConfig = dc.field(default_factory=ContactConfig)
+    pushes: list[Push] = dc.field(default_factory=list)
+    initial: InitialState = dc.field(default_factory=InitialState)
+    planner: PlannerConfig = dc.field(default_factory=PlannerConfig)
+    swing: SwingConfig = dc.field(default_factory=SwingConfig)
+    controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
+    fall: FallConfig = dc.field(default_factory=FallConfig)
+    output: OutputConfig = dc.field(default_factory=OutputConfig)
+
+
+def _resolve_annotations(*classes: type) -> None:
+    """Drake's typed YAML loader reads ``dataclasses.Field.type``; resolve string annotations
+    (``from __future__ import annotations``) to real types once, at import."""
+    for cls in classes:
+        hints = typing.get_type_hints(cls)
+        for f in dc.fields(cls):
+            f.type = hints[f.name]
+
+
+_resolve_annotations(
+    PlannerConfig,
+    SwingConfig,
+    ControllerConfig,
+    PlantConfig,
+    ContactConfig,
+    Push,
+    InitialState,
+    FallConfig,
+    OutputConfig,
+    Scenario,
+)
+
+
+def _wrap_yaml_error(err: Exception, where: str) -> ScenarioError:
+    return ScenarioError(f"{where}: {err}")
+
+
+def load_scenario(path: str | Path | None = None, overrides: list[str] | None = None) -> Scenario:
+    """Load a scenario YAML file (default ``diagrams/paper_edes05.yaml``), apply ``--set``
+    overrides, and validate it.
+
+    Raises:
+        ScenarioError: unknown key, wrong type, bad override or out-of-range value, naming the
+            field; FileNotFoundError-like cases are reported as ScenarioError too.
+    """
+    path = Path(path) if path is not None else DEFAULT_SCENARIO
+    if not path.is_file():
+        alt = DIAGRAMS_DIR / path
+        alt_yaml = DIAGRAMS_DIR / f"{path}.yaml"
+        if alt.is_file():
+            path = alt
+        elif alt_yaml.is_file():
+            path = alt_yaml
+        else:
+            raise ScenarioError(f"scenario file {path} does not exist")
+    try:
+        scenario = yaml_load_typed(schema=Scenario, filename=str(path))
+    except Exception as err:  # the loader raises RuntimeError / KeyError / TypeError
+        raise _wrap_yaml_error(err, f"scenario {path}") from None
+    if overrides:
+        scenario = apply_overrides(scenario, overrides)
+    validate(scenario)
+    return scenario
+
+
+def load_scenario_text(text: str, overrides: list[str] | None = None) -> Scenario:
+    """Load a scenario from YAML text (as sweep workers receive it), then validate."""
+    try:
+        scenario = yaml_load_typed(schema=Scenario, data=text)
+    except Exception as err:
+        raise _wrap_yaml_error(err, "scenario text") from None
+    if overrides:
+        scenario = apply_overrides(scenario, overrides)
+    validate(scenario)
+    return scenario
+
+
+def apply_overrides(scenario: Scenario, overrides: list[str]) -> Scenario:
+    """Apply ``dotted.key=value`` overrides through the typed YAML loader.
+
+    The value is parsed as YAML (``0.5`` is a float, ``[1, 2]`` a list, ``point`` a string) and
+    loaded onto a copy of ``scenario``, so types are checked exactly as in a file.
+    """
+    for item in overrides:
+        if "=" not in item:
+            raise ScenarioError(f"override {item!r} is not of the form dotted.key=value")
+        key, value = item.split("=", 1)
+        key = key.strip()
+        parts = key.split(".")
+        if not all(parts):
+            raise ScenarioError(f"override {item!r}: empty key part in {key!r}")
+        try:
+            parsed = yaml_load_data(value) if value.strip() else ""
+        except Exception as err:
+            raise ScenarioError(f"override {key}: value {value!r} is not YAML ({err})") from None
+        nested: object = parsed
+        for part in reversed(parts):
+            nested = {part: nested}
+        text = _dump_plain(nested)
+        try:
+            scenario = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)
+        except Exception as err:
+            raise ScenarioError(f"override {key}={value}: {err}") from None
+    return scenario
+
+
+def _dump_plain(data: object) -> str:
+    import yaml  # PyYAML ships with Drake
+
+    return yaml.safe_dump(data, default_flow_style=False)
+
+
+def dump_scenario(scenario: Scenario) -> str:
+    """The scenario as YAML text (every field, as run)."""
+    return yaml_dump_typed(scenario)
+
+
+def scenario_dict(scenario: Scenario) -> dict:
+    """The scenario as a plain dict (for summary.json)."""
+    return dc.asdict(scenario)
+
+
+def _check(cond: bool, field: str, value: object, limit: str) -> None:
+    if not cond:
+        raise ScenarioError(f"{field} = {value!r} is out of range: {limit}")
+
+
+def validate(s: Scenario) -> None:
+    """Reject values the simulation cannot honour, naming the field, its value and the limit.
+
+    Raises:
+        ScenarioError: on the first offending field.
+    """
+    from lipwalk_drake import lip  # floor 0, no Drake
+    from lipwalk_drake.model import LEG_LENGTH, NQ, NV
+
+    _check(s.duration > 0, "duration", s.duration, "must be > 0 s")
+    _check(
+        0 < s.plant.time_step <= 0.005,
+        "plant.time_step",
+        s.plant.time_step,
+        "must be in (0, 0.005] s",
+    )
+    approx = ("sap", "similar", "lagged")
+    _check(
+        s.plant.discrete_contact_approximation in approx,
+        "plant.discrete_contact_approximation",
+        s.plant.discrete_contact_approximation,
+        f"one of {approx} (tamsi is deprecated)",
+    )
+    models = ("point", "hydroelastic", "hydroelastic_with_fallback")
+    _check(
+        s.plant.contact_model in models,
+        "plant.contact_model",
+        s.plant.contact_model,
+        f"one of {models}",
+    )
+    c = s.contact
+    _check(c.mu > 0, "contact.mu", c.mu, "must be > 0")
+    _check(c.point_stiffness > 0, "contact.point_stiffness", c.point_stiffness, "must be > 0")
+    _check(
+        c.hunt_crossley_dissipation >= 0,
+        "contact.hunt_crossley_dissipation",
+        c.hunt_crossley_dissipation,
+        "must be >= 0",
+    )
+    _check(c.relaxation_time >= 0, "contact.relaxation_time", c.relaxation_time, "must be >= 0")
+    _check(
+        c.hydroelastic_modulus > 0,
+        "contact.hydroelastic_modulus",
+        c.hydroelastic_modulus,
+        "must be > 0 Pa",
+    )
+    _check(c.resolution_hint > 0, "contact.resolution_hint", c.resolution_hint, "must be > 0 m")
+    for i, p in enumerate(s.pushes):
+        _check(p.duration >= 0, f"pushes[{i}].duration", p.duration, "must be >= 0 s")
+        _check(p.start >= 0, f"pushes[{i}].start", p.start, "must be >= 0 s")
+        for name in ("force_x", "force_z"):
+            v = getattr(p, name)
+            _check(math.isfinite(v), f"pushes[{i}].{name}", v, "must be finite")
+    _check(len(s.initial.q) in (0, NQ), "initial.q", s.initial.q, f"empty or {NQ} values")
+    _check(len(s.initial.v) in (0, NV), "initial.v", s.initial.v, f"empty or {NV} values")
+    pl = s.planner
+    _check(
+        0 < pl.height < LEG_LENGTH,
+        "planner.height",
+        pl.height,
+        f"must be in (0, {LEG_LENGTH}) m, the stretched leg",
+    )
+    _check(pl.t_min > 0, "planner.t_min", pl.t_min, "must be > 0 s")
+    _check(pl.trigger_ratio > 0, "planner.trigger_ratio", pl.trigger_ratio, "must be > 0")
+    _check(
+        0 < pl.step_min_ratio <= pl.step_max_ratio,
+        "planner.step_min_ratio",
+        pl.step_min_ratio,
+        f"must be in (0, step_max_ratio = {pl.step_max_ratio}]",
+    )
+    x_trig = lip.step_trigger(c.mu, pl.height, pl.trigger_ratio)
+    e_max = lip.e_max(x_trig, pl.t_min, pl.height)
+    _check(
+        0 <= pl.e_des <= e_max,
+        "planner.e_des",
+        pl.e_des,
+        f"must be in [0, E_max = {e_max:.4f}] J/kg (eq 12 with X = {x_trig:.4f} m, "
+        f"T_min = {pl.t_min} s, y0 = {pl.height} m)",
+    )
+    reach = math.sqrt(LEG_LENGTH**2 - pl.height**2)
+    longest = pl.step_max_ratio * x_trig
+    _check(
+        longest <= reach,
+        "planner.step_max_ratio",
+        pl.step_max_ratio,
+        f"the longest step {pl.step_max_ratio} X = {longest:.3f} m must be within the "
+        f"leg's reach sqrt(0.8^2 - H^2) = {reach:.3f} m (lower mu or the ratio)",
+    )
+    _check(s.swing.clearance > 0, "swing.clearance", s.swing.clearance, "must be > 0 m")
+    shapes = ("paper", "smooth")
+    _check(s.swing.shape in shapes, "swing.shape", s.swing.shape, f"one of {shapes}")
+    ct = s.controller
+    modes = ("paper", "completed", "hold")
+    _check(ct.mode in modes, "controller.mode", ct.mode, f"one of {modes}")
+    for name in ("kp", "kd"):
+        g = getattr(ct, name)
+        _check(len(g) == 4, f"controller.{name}", g, "4 values: theta, y_hip, x_swing, y_swing")
+        _check(all(x > 0 for x in g), f"controller.{name}", g, "every gain must be > 0")
+    _check(ct.torque_limit > 0, "controller.torque_limit", ct.torque_limit, "must be > 0 N*m")
+    _check(s.output.replay_fps > 0, "output.replay_fps", s.output.replay_fps, "must be > 0")
+    _check(
+        0 < s.output.log_period <= 0.1,
+        "output.log_period",
+        s.output.log_period,
+        "must be in (0, 0.1] s",
+    )

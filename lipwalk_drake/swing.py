@@ -1,0 +1,184 @@
+"""Task-space targets of paper section 3: posture, eq (20), and swing foot, eqs (21)-(28).
+
+Frame: the stance-foot frame (origin at the stance point foot, x forward, y up), m.
+The swing-foot curves are parameterised by the hip horizontal position ``x_hip`` (m, same
+frame), which runs from -L_prev (start of stance, L_prev = L'_des of the previous step) to
+X (the step trigger, eq 11). Symbols: ``L_prev`` = L'_des (m), ``L_des`` (m, eq 18),
+``X`` (m), ``h`` the maximum swing-foot clearance (m).
+
+Shape functions return (x, dx/dxh, d2x/dxh2, y, dy/dxh, d2y/dxh2) -- derivatives with
+respect to x_hip (dimensionless and 1/m); :func:`swing_target` converts them to time
+derivatives with the chain rule.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Literal, NamedTuple
+
+_HALF_PI = 0.5 * math.pi
+
+
+@dataclass(frozen=True, slots=True)
+class SwingTarget:
+    """Desired swing-foot state in the stance-foot frame.
+
+    x, y in m; dx, dy in m/s; ddx, ddy in m/s^2 (derivatives with respect to time).
+    """
+
+    x: float
+    y: float
+    dx: float
+    dy: float
+    ddx: float
+    ddy: float
+
+
+class PostureTarget(NamedTuple):
+    """Torso pitch and hip height targets of eq (20).
+
+    theta in rad, theta_dot rad/s, theta_ddot rad/s^2; y_hip in m (stance-foot frame),
+    y_hip_dot m/s, y_hip_ddot m/s^2.
+    """
+
+    theta: float
+    theta_dot: float
+    theta_ddot: float
+    y_hip: float
+    y_hip_dot: float
+    y_hip_ddot: float
+
+
+def posture_target(H: float) -> PostureTarget:
+    """Eq (20): upright torso (theta = 0, rad) and constant hip height y_hip = H (m)."""
+    return PostureTarget(0.0, 0.0, 0.0, H, 0.0, 0.0)
+
+
+def swing_paper(
+    x_hip: float, L_prev: float, L_des: float, X: float, h: float
+) -> tuple[float, float, float, float, float, float]:
+    """Swing-foot curve exactly as printed in eqs (27) and (28).
+
+    For x_hip in [-L', 0] (L' = ``L_prev``):
+        x = (L' + X) sin(pi xh / (2 L')),   y = h/2 + h/2 cos(pi xh / L');
+    for x_hip in (0, X]:
+        x = (L_des + X) sin(pi xh / (2 X)), y = h/2 + h/2 cos(pi xh / X).
+    ``x_hip`` is clamped to [-L', X]; outside that interval the position is held and all
+    derivatives are zero. At x_hip = 0 the left piece is used (one-sided derivatives).
+    Returns (x, dx/dxh, d2x/dxh2, y, dy/dxh, d2y/dxh2) in m, -, 1/m, m, -, 1/m.
+
+    Boundary conditions actually satisfied (derivatives w.r.t. x_hip; time velocities are
+    these times xdot_hip, so a zero slope is a zero velocity):
+
+    * (21) start, x_hip = -L': x = -(L' + X), y = 0 -- satisfied.
+    * (22) start velocity: dx/dxh = 0 (cos(-pi/2) = 0) and dy/dxh = 0 -- satisfied.
+    * (23) mid, x_hip = 0: x = 0, y = h -- satisfied; y = h is the peak.
+    * (24) mid velocity: dy/dxh = 0 -- satisfied; dx/dxh > 0 (so v > 0), but the slope
+      from the left, pi (L' + X) / (2 L'), differs from the slope from the right,
+      pi (L_des + X) / (2 X), unless L' L_des = X^2 (e.g. the period-1 gait L' = L_des = X),
+      so "v" is not single-valued: the horizontal velocity jumps at x_hip = 0.
+    * (25) end, x_hip = X: x = X + L_des, y = 0 -- satisfied.
+    * (26) end velocity: dx/dxh = 0 and dy/dxh = 0 -- satisfied.
+
+    Not required by (21)-(26) and not satisfied: d2x/dxh2 is non-zero at both ends
+    ((L'+X)(pi/(2L'))^2 at the start, -(L_des+X)(pi/(2X))^2 at the end), and d2y/dxh2 jumps
+    at x_hip = 0 (-h/2 (pi/L')^2 vs -h/2 (pi/X)^2) unless L' = X.
+    """
+    if x_hip < -L_prev:
+        return -(L_prev + X), 0.0, 0.0, 0.0, 0.0, 0.0
+    if x_hip > X:
+        return L_des + X, 0.0, 0.0, 0.0, 0.0, 0.0
+    if x_hip <= 0.0:
+        span, amp = L_prev, L_prev + X
+    else:
+        span, amp = X, L_des + X
+    kx = _HALF_PI / span  # horizontal wave number, 1/m
+    ky = math.pi / span  # vertical wave number, 1/m
+    sx, cx = math.sin(kx * x_hip), math.cos(kx * x_hip)
+    sy, cy = math.sin(ky * x_hip), math.cos(ky * x_hip)
+    hh = 0.5 * h
+    return (
+        amp * sx,
+        amp * kx * cx,
+        -amp * kx * kx * sx,
+        hh + hh * cy,
+        -hh * ky * sy,
+        -hh * ky * ky * cy,
+    )
+
+
+def swing_smooth(
+    x_hip: float, L_prev: float, L_des: float, X: float, h: float
+) -> tuple[float, float, float, float, float, float]:
+    """Alternative one-piece swing curve over the whole stance (not in the paper).
+
+    Phase s = (x_hip + L') / (L' + X) in [0, 1] (L' = ``L_prev``), clamped; outside the
+    interval the position is held and all derivatives are zero. With D = L' + 2 X + L_des:
+        x = -(L' + X) + D (3 s^2 - 2 s^3),   y = 16 h s^2 (1 - s)^2.
+    Returns (x, dx/dxh, d2x/dxh2, y, dy/dxh, d2y/dxh2) in m, -, 1/m, m, -, 1/m.
+
+    Satisfies (21), (22), (25), (26) (positions and zero slopes at both ends) and is C1 in
+    x and y over the whole stance. The peak y = h is at s = 1/2, i.e. at x_hip = (X - L')/2,
+    so (23)/(24) (x = 0, y = h, dy = 0, v > 0 at x_hip = 0) hold only when L' = L_des = X.
+    """
+    span = L_prev + X
+    if x_hip < -L_prev:
+        return -span, 0.0, 0.0, 0.0, 0.0, 0.0
+    if x_hip > X:
+        return L_des + X, 0.0, 0.0, 0.0, 0.0, 0.0
+    s = (x_hip + L_prev) / span
+    inv = 1.0 / span  # ds/dxh, 1/m
+    d = span + X + L_des
+    u = 1.0 - s
+    return (
+        -span + d * s * s * (3.0 - 2.0 * s),
+        d * 6.0 * s * u * inv,
+        d * (6.0 - 12.0 * s) * inv * inv,
+        16.0 * h * s * s * u * u,
+        32.0 * h * s * u * (1.0 - 2.0 * s) * inv,
+        32.0 * h * (1.0 - 6.0 * s + 6.0 * s * s) * inv * inv,
+    )
+
+
+def chain_rule(
+    dp_dxh: float, d2p_dxh2: float, xh_dot: float, xh_ddot: float
+) -> tuple[float, float]:
+    """Time derivatives of p(x_hip(t)) (section 3, used with eqs 27/28).
+
+    pdot = p' xh_dot, pddot = p'' xh_dot^2 + p' xh_ddot, with p' = dp/dxh, p'' = d2p/dxh2,
+    xh_dot in m/s, xh_ddot in m/s^2.
+    """
+    return dp_dxh * xh_dot, d2p_dxh2 * xh_dot * xh_dot + dp_dxh * xh_ddot
+
+
+def swing_target(
+    x_hip: float,
+    xdot_hip: float,
+    xddot_hip: float,
+    L_prev: float,
+    L_des: float,
+    X: float,
+    h: float,
+    shape: Literal["paper", "smooth"] = "paper",
+) -> SwingTarget:
+    """Swing-foot target in the stance-foot frame with time derivatives, eqs (27)/(28).
+
+    ``x_hip`` (m), ``xdot_hip`` (m/s), ``xddot_hip`` (m/s^2) are the hip horizontal state in
+    the stance-foot frame; ``shape`` selects :func:`swing_paper` or :func:`swing_smooth`.
+    """
+    if shape == "paper":
+        x, x1, x2, y, y1, y2 = swing_paper(x_hip, L_prev, L_des, X, h)
+    elif shape == "smooth":
+        x, x1, x2, y, y1, y2 = swing_smooth(x_hip, L_prev, L_des, X, h)
+    else:
+        raise ValueError(f"swing_target: unknown shape {shape!r} (use 'paper' or 'smooth')")
+    v2 = xdot_hip * xdot_hip
+    return SwingTarget(
+        x=x,
+        y=y,
+        dx=x1 * xdot_hip,
+        dy=y1 * xdot_hip,
+        ddx=x2 * v2 + x1 * xddot_hip,
+        ddy=y2 * v2 + y1 * xddot_hip,
+    )

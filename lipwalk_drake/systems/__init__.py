@@ -1,0 +1,1 @@
+"""Drake LeafSystems of lipwalk_drake: thin wrappers around the floor-0 math."""

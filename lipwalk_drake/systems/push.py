@@ -1,0 +1,66 @@
+"""Horizontal pushes on the torso COM as ExternallyAppliedSpatialForce."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.math import SpatialForce
+from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
+
+from lipwalk_drake.model import TORSO_BODY, TORSO_COM
+
+# A push is active for start <= t < start + duration; the tolerance absorbs the rounding of
+# t = k * time_step so that a 0.1 s push at 1 ms lasts exactly 100 plant steps.
+_TIME_TOL = 1e-9
+
+
+class TorsoPushSource(LeafSystem):
+    """Applies the scenario's pushes at the torso COM (0.1 m above the hip, Table 1).
+
+    Each push is a constant world-frame force [fx, fz] in N over [start, start + duration) s.
+
+    Output ports:
+        spatial_forces: list of ExternallyAppliedSpatialForce for the plant's
+            ``applied_spatial_force`` input.
+        push_force_W: [fx, fz] [N] currently applied (for logs and plots).
+    """
+
+    def __init__(self, plant: MultibodyPlant, pushes: Sequence) -> None:
+        super().__init__()
+        self._pushes = [
+            (float(p.start), float(p.start + p.duration), float(p.force_x), float(p.force_z))
+            for p in pushes
+        ]
+        self._body_index = plant.GetBodyByName(TORSO_BODY).index()
+        self.DeclareAbstractOutputPort(
+            "spatial_forces",
+            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
+            self._calc_spatial,
+            prerequisites_of_calc={self.time_ticket()},
+        )
+        self.DeclareVectorOutputPort(
+            "push_force_W", 2, self._calc_vector, prerequisites_of_calc={self.time_ticket()}
+        )
+
+    def force_at(self, t: float) -> tuple[float, float]:
+        """Total push force [fx, fz] in N at time t [s]."""
+        fx = fz = 0.0
+        for t0, t1, px, pz in self._pushes:
+            if t0 - _TIME_TOL <= t < t1 - _TIME_TOL:
+                fx += px
+                fz += pz
+        return fx, fz
+
+    def _calc_spatial(self, context: Context, output: AbstractValue) -> None:
+        fx, fz = self.force_at(context.get_time())
+        push = ExternallyAppliedSpatialForce()
+        push.body_index = self._body_index
+        push.p_BoBq_B = np.array([0.0, 0.0, TORSO_COM])
+        push.F_Bq_W = SpatialForce(np.zeros(3), np.array([fx, 0.0, fz]))
+        output.set_value([push])
+
+    def _calc_vector(self, context: Context, output: BasicVector) -> None:
+        output.SetFromVector(self.force_at(context.get_time()))

@@ -1,0 +1,99 @@
+"""The diagram around the plant: named systems, contact forces, pushes, every scenario runs."""
+
+import numpy as np
+import pytest
+from conftest import DIAGRAMS
+
+from lipwalk_drake import model
+from lipwalk_drake.diagram import build_diagram, make_simulator
+from lipwalk_drake.scenario import Push, Scenario, load_scenario
+from lipwalk_drake.simulate import run
+
+ALL_YAML = sorted(DIAGRAMS.glob("*.yaml"))
+WEIGHT = model.TOTAL_MASS * 9.81
+
+
+def _standing_straight(contact_model: str) -> Scenario:
+    """Straight legs, both feet on the ground under the hip, COM exactly over the feet."""
+    s = Scenario(name="stand")
+    s.controller.mode = "hold"
+    s.output.meshcat = False
+    s.plant.contact_model = contact_model
+    q = np.zeros(model.NQ)
+    q[model.Q_Z] = model.LEG_LENGTH + model.FOOT_RADIUS
+    s.initial.q = q.tolist()
+    return s
+
+
+@pytest.mark.parametrize("path", ALL_YAML, ids=lambda p: p.stem)
+def test_every_scenario_builds_and_runs_briefly(path):
+    s = load_scenario(path, ["duration=0.1", "output.meshcat=false"])
+    result = run(s, progress=False)
+    t = result.arrays["t"]
+    assert t[-1] == pytest.approx(0.1)
+    assert len(t) == 101
+    for key in ("q", "v", "tau", "force_left", "force_right", "hip_xy", "orbit_energy"):
+        assert len(result.arrays[key]) == len(t)
+        assert np.all(np.isfinite(result.arrays[key])), key
+
+
+def test_systems_are_named():
+    s = load_scenario(DIAGRAMS / "bare_plant_hold.yaml", ["output.meshcat=false"])
+    built = build_diagram(s)
+    names = {sys.get_name() for sys in built.diagram.GetSystems()}
+    assert {"plant", "scene_graph", "foot_contact", "torso_push", "log_state"} <= names
+    dot = built.diagram.GetGraphvizString()
+    assert "foot_forces_W" in dot and "torso_push" in dot
+
+
+@pytest.mark.parametrize("contact_model", ["point", "hydroelastic"])
+def test_contact_reporter_carries_the_weight(contact_model):
+    s = _standing_straight(contact_model)
+    s.duration = 1.0
+    result = run(s, progress=False)
+    assert not result.fell
+    fr, fl = result.arrays["force_right"][-1], result.arrays["force_left"][-1]
+    # Both feet on the ground share the weight; nothing pushes sideways.
+    assert fr[1] + fl[1] == pytest.approx(WEIGHT, rel=0.01)
+    assert fr[1] == pytest.approx(fl[1], rel=0.01)
+    assert abs(fr[0]) < 1.0 and abs(fl[0]) < 1.0
+    # Penetration: the feet sink by weight / stiffness (point) or a little (hydroelastic).
+    sink = model.FOOT_RADIUS - result.arrays["foot_right_xy"][-1, 1]
+    assert 0 < sink < 0.005
+    if contact_model == "point":
+        assert sink == pytest.approx(WEIGHT / 2 / s.contact.point_stiffness, rel=0.2)
+
+
+def test_push_timing_and_impulse_in_free_flight():
+    """A 100 N push for 0.1 s changes the airborne robot's momentum by exactly 10 N s."""
+    s = _standing_straight("point")
+    q = np.array(s.initial.q)
+    q[model.Q_Z] = 5.0  # far above the ground: no contact
+    s.initial.q = q.tolist()
+    s.fall.stop_on_fall = False
+    s.duration = 0.2
+    s.pushes = [Push(force_x=100.0, force_z=0.0, start=0.05, duration=0.1)]
+    result = run(s, progress=False)
+    push = result.arrays["push"][:, 0]
+    t = result.arrays["t"]
+    on = t[push > 0]
+    assert len(on) == 100
+    assert on[0] == pytest.approx(0.05) and on[-1] == pytest.approx(0.149)
+    built = result.built
+    plant = built.plant
+    context = plant.CreateDefaultContext()
+    vx = []
+    for k in (0, len(t) - 1):
+        plant.SetPositions(context, result.arrays["q"][k])
+        plant.SetVelocities(context, result.arrays["v"][k])
+        vx.append(plant.CalcCenterOfMassTranslationalVelocityInWorld(context)[0])
+    # SAP solves each step to a relative tolerance; 1e-4 still tells 99 or 101 push steps apart.
+    assert model.TOTAL_MASS * (vx[1] - vx[0]) == pytest.approx(10.0, rel=1e-4)
+
+
+def test_simulator_starts_at_table2():
+    s = load_scenario(DIAGRAMS / "bare_plant_hold.yaml", ["output.meshcat=false"])
+    built = build_diagram(s)
+    simulator = make_simulator(built)
+    q = built.plant.GetPositions(built.plant.GetMyContextFromRoot(simulator.get_context()))
+    assert np.array_equal(q, model.table2_positions())
