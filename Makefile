@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint format clean
+.PHONY: run test lint format clean bench soak
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -30,3 +30,11 @@ format: $(STAMP)
 
 clean:
 	rm -rf $(VENV) out .pytest_cache
+
+## make bench: speed and memory figures (benchmarks/bench.py); last line is the ratio
+bench: $(STAMP)
+	$(BIN)/python benchmarks/bench.py
+
+## make soak: 60 s walks at both paper energies, periodicity judged from the logs
+soak: $(STAMP)
+	$(BIN)/python benchmarks/soak.py

@@ -35,7 +35,69 @@ def _parser() -> argparse.ArgumentParser:
         help="override a scenario field, e.g. --set planner.e_des=0.3 (repeatable)",
     )
     r.add_argument("--no-replay", action="store_true", help="skip the Meshcat recording")
+    r.add_argument("--no-figures", action="store_true", help="skip DIR/figures/")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+
+    c = sub.add_parser(
+        "compare",
+        help="run several scenarios (or load run folders) and overlay them, with a table",
+        description="Simulate each SCENARIO (once per --variant) or load each run folder, then "
+        "write comparison.md, comparison.csv and figures/ (all runs on the same axes) to --out. "
+        "Example: lipwalk compare paper_edes0 paper_edes05; lipwalk compare paper_edes05 "
+        "--variant controller.mode=paper --variant controller.mode=completed",
+    )
+    c.add_argument(
+        "scenarios",
+        nargs="+",
+        metavar="SCENARIO",
+        help="scenario YAML or bare name in diagrams/, or a folder written by `lipwalk run`",
+    )
+    c.add_argument(
+        "--out", type=Path, default=None, help="output folder (default out/compare_<names>)"
+    )
+    c.add_argument(
+        "--set",
+        dest="overrides",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE",
+        help="override applied to every scenario, e.g. --set duration=4 (repeatable)",
+    )
+    c.add_argument(
+        "--variant",
+        dest="variants",
+        action="append",
+        default=[],
+        metavar="KEY=VALUE[,KEY=VALUE]",
+        help="run every scenario once more with these overrides (repeatable); "
+        "an empty string is the scenario as it is",
+    )
+    c.add_argument("--quiet", action="store_true", help="no progress bars")
+
+    d = sub.add_parser(
+        "diagram",
+        help="write the system diagram as Graphviz text (and SVG when `dot` is installed)",
+    )
+    d.add_argument(
+        "scenario",
+        nargs="?",
+        default=str(DEFAULT_SCENARIO),
+        help="scenario YAML or bare name (default diagrams/paper_edes05.yaml)",
+    )
+    d.add_argument(
+        "--out", type=Path, default=None, help="output folder (default out/<scenario name>)"
+    )
+    d.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    d.add_argument(
+        "--max-depth",
+        type=int,
+        default=None,
+        help="how many levels of subdiagrams to expand (default all)",
+    )
+    from lipwalk_drake.analysis import limit_cycle, study, sweep
+
+    for module in (sweep, limit_cycle, study):
+        module.add_subparser(sub)
     return p
 
 
@@ -54,7 +116,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"lipwalk: {err}", file=sys.stderr)
         return 2
     result = run(scenario, progress=not args.quiet)
-    written = write_run(result, out)
+    written = write_run(result, out, figures=not args.no_figures)
     n = len(result.steps)
     print(
         f"{scenario.name}: {result.arrays['t'][-1]:.3f} s simulated in "
@@ -71,12 +133,64 @@ def _cmd_run(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_compare(args: argparse.Namespace) -> int:
+    from lipwalk_drake.analysis.compare import compare
+    from lipwalk_drake.outputs import check_writable
+
+    if args.out is not None:
+        out = args.out
+    else:
+        names = [Path(s).stem for s in args.scenarios]
+        out = Path("out") / ("compare_" + "_vs_".join(names))[:120]
+    try:
+        check_writable(out)
+    except OSError as err:
+        print(f"lipwalk: {err}", file=sys.stderr)
+        return 2
+    result = compare(
+        args.scenarios,
+        out,
+        overrides=args.overrides,
+        variants=args.variants,
+        progress=not args.quiet,
+    )
+    print((out / "comparison.md").read_text(), end="")
+    for kind in ("table", "figures"):
+        for path in result.files.get(kind, []):
+            print(f"  {kind}: {path}")
+    return 0
+
+
+def _cmd_diagram(args: argparse.Namespace) -> int:
+    from lipwalk_drake.outputs import check_writable, write_diagram
+
+    scenario = load_scenario(args.scenario, [*args.overrides, "output.meshcat=false"])
+    out = args.out if args.out is not None else Path("out") / scenario.name
+    try:
+        check_writable(out)
+    except OSError as err:
+        print(f"lipwalk: {err}", file=sys.stderr)
+        return 2
+    written, message = write_diagram(scenario, out, max_depth=args.max_depth)
+    for kind, path in written.items():
+        print(f"  {kind}: {path}")
+    if message:
+        print(f"lipwalk: {message}", file=sys.stderr)
+    return 0
+
+
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lipwalk`` console script."""
     args = _parser().parse_args(argv)
     try:
+        if hasattr(args, "func"):
+            return args.func(args)
         if args.command == "run":
             return _cmd_run(args)
+        if args.command == "compare":
+            return _cmd_compare(args)
+        if args.command == "diagram":
+            return _cmd_diagram(args)
     except ScenarioError as err:
         print(f"lipwalk: bad scenario: {err}", file=sys.stderr)
         return 2

@@ -7,6 +7,7 @@ has a name, so the Graphviz picture (``diagram.GetGraphvizString()``) reads well
 from __future__ import annotations
 
 import dataclasses as dc
+import logging
 
 import numpy as np
 from pydrake.geometry import (
@@ -39,6 +40,7 @@ from lipwalk_drake import model
 from lipwalk_drake.scenario import Scenario
 from lipwalk_drake.systems.contact import FootContactForceReporter
 from lipwalk_drake.systems.push import TorsoPushSource
+from lipwalk_drake.systems.schedule import add_energy_schedule
 
 __all__ = ["BuiltDiagram", "build_diagram", "initial_state", "make_meshcat"]
 
@@ -57,11 +59,34 @@ class BuiltDiagram:
     scenario: Scenario
 
 
-def make_meshcat() -> Meshcat:
-    """A Meshcat server on loopback, on the first free port Drake finds (7000-7099)."""
+def make_meshcat(port: int = 0) -> Meshcat:
+    """A Meshcat server on loopback (``localhost``).
+
+    Args:
+        port: the TCP port to listen on; 0 takes the first free one of 7000-7099. When the
+            requested port is busy, a warning is logged and the first free port is taken.
+
+    Raises:
+        RuntimeError: when no port at all can be opened (every one of 7000-7099 is busy).
+    """
     params = MeshcatParams()
     params.host = "localhost"
-    return Meshcat(params)
+    if port:
+        params.port = port
+        try:
+            return Meshcat(params)
+        except RuntimeError:
+            logging.getLogger("lipwalk").warning(
+                "Meshcat port %d is busy; using the first free port of 7000-7099 instead", port
+            )
+            params.port = None
+    try:
+        return Meshcat(params)
+    except RuntimeError as err:
+        raise RuntimeError(
+            f"Meshcat could not open a port on localhost ({err}); free one of 7000-7099, or run "
+            "with output.meshcat=false (--no-replay)"
+        ) from None
 
 
 def add_biped(plant: MultibodyPlant) -> None:
@@ -199,6 +224,9 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> BuiltDi
         )
         actuation_port = ctrl_systems["task_space_controller"].GetOutputPort("actuation")
     systems.update(ctrl_systems)
+    schedule = add_energy_schedule(builder, systems, scenario)
+    if schedule is not None:
+        systems[schedule.get_name()] = schedule
 
     period = scenario.output.log_period
     loggers: dict[str, VectorLogSink] = {}
@@ -220,10 +248,13 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> BuiltDi
 
     visualizer = None
     if meshcat is None and scenario.output.meshcat:
-        meshcat = make_meshcat()
+        meshcat = make_meshcat(scenario.output.meshcat_port)
     if meshcat is not None:
         params = MeshcatVisualizerParams(publish_period=1.0 / scenario.output.replay_fps)
         visualizer = MeshcatVisualizer.AddToBuilder(builder, scene_graph, meshcat, params)
+        from lipwalk_drake.replay import add_replay_annotations
+
+        systems["replay_annotations"] = add_replay_annotations(builder, meshcat, scenario)
 
     diagram = builder.Build()
     diagram.set_name(f"lipwalk_{scenario.name}")

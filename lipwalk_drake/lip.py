@@ -55,8 +55,8 @@ def xdot_max(X: float, t_min: float, y0: float, g: float = GRAVITY) -> float:
     eq (47). ``t_min`` is the shortest permitted stance duration.
     """
     tc = math.sqrt(y0 / g)
-    e = math.exp(t_min / tc)
-    return (e + 1.0) * X / ((e - 1.0) * tc)
+    r = math.exp(-t_min / tc)  # e^(-T/Tc): the same ratio as printed, without overflow
+    return (1.0 + r) * X / ((1.0 - r) * tc)
 
 
 def e_max(X: float, t_min: float, y0: float, g: float = GRAVITY) -> float:
@@ -65,8 +65,8 @@ def e_max(X: float, t_min: float, y0: float, g: float = GRAVITY) -> float:
     E_max = 2 g X^2 e^(t_min/Tc) / (y0 (e^(t_min/Tc) - 1)^2); it is the orbit energy (3) of
     the state (X, xdot_max) of eq (48). ``X`` in m, ``t_min`` in s, ``y0`` in m.
     """
-    e = math.exp(t_min / math.sqrt(y0 / g))
-    return 2.0 * g * X * X * e / (y0 * (e - 1.0) ** 2)
+    r = math.exp(-t_min / math.sqrt(y0 / g))  # e^(-T/Tc): eq (12) times e^(-2T/Tc) / e^(-2T/Tc)
+    return 2.0 * g * X * X * r / (y0 * (1.0 - r) ** 2)
 
 
 def energy_change(X: float, L: float, y0: float, g: float = GRAVITY) -> float:

@@ -1,4 +1,4 @@
-"""Write a Run to disk: replay.html, log.npz, summary.json — each atomically (temp + rename)."""
+"""Write a Run to disk: replay.html, log.npz, summary.json, figures/ — each atomically."""
 
 from __future__ import annotations
 
@@ -14,7 +14,7 @@ import numpy as np
 
 from lipwalk_drake.simulate import Run
 
-__all__ = ["check_writable", "write_run", "write_atomic"]
+__all__ = ["check_writable", "write_diagram", "write_run", "write_atomic"]
 
 
 def check_writable(out: Path) -> None:
@@ -37,6 +37,9 @@ def write_atomic(path: Path, data: bytes) -> None:
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(data)
+        umask = os.umask(0)
+        os.umask(umask)
+        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual file mode
         os.replace(tmp, path)
     except BaseException:
         if os.path.exists(tmp):
@@ -59,8 +62,9 @@ def _plain(obj):
     return obj
 
 
-def write_run(run: Run, out: Path) -> dict[str, Path]:
-    """Write ``replay.html`` (if recorded), ``log.npz`` and ``summary.json`` into ``out``."""
+def write_run(run: Run, out: Path, *, figures: bool = True) -> dict[str, Path]:
+    """Write ``replay.html`` (if recorded), ``log.npz``, ``summary.json`` and, with ``figures``,
+    the paper's figures as PNG and SVG into ``out/figures/`` (see :mod:`lipwalk_drake.plots`)."""
     out.mkdir(parents=True, exist_ok=True)
     written: dict[str, Path] = {}
     buf = io.BytesIO()
@@ -75,4 +79,59 @@ def write_run(run: Run, out: Path) -> dict[str, Path]:
     if meshcat is not None and run.built.visualizer is not None:
         write_atomic(out / "replay.html", meshcat.StaticHtml().encode())
         written["replay"] = out / "replay.html"
+    if figures:
+        from lipwalk_drake.plots import write_figures
+
+        write_figures(run, out / "figures")
+        written["figures"] = out / "figures"
     return written
+
+
+def write_diagram(
+    scenario, out: Path, *, max_depth: int | None = None, dot: str | None = None
+) -> tuple[dict[str, Path], str | None]:
+    """Write the scenario's system diagram: ``diagram.dot`` always, ``diagram.svg`` with ``dot``.
+
+    Args:
+        scenario: a validated :class:`lipwalk_drake.scenario.Scenario` (built without Meshcat
+            when ``scenario.output.meshcat`` is false).
+        out: the folder.
+        max_depth: subdiagram levels to expand (None: all).
+        dot: the Graphviz ``dot`` program; None looks it up on PATH.
+
+    Returns:
+        (written files by kind, a message for the user or None): the message says why there
+        is no SVG (``dot`` missing or failed) and how to make one from the .dot file.
+    """
+    import shutil
+    import subprocess
+
+    from lipwalk_drake.diagram import build_diagram
+
+    out.mkdir(parents=True, exist_ok=True)
+    built = build_diagram(scenario)
+    kwargs = {} if max_depth is None else {"max_depth": max_depth}
+    text = built.diagram.GetGraphvizString(**kwargs)
+    dot_path = out / "diagram.dot"
+    write_atomic(dot_path, text.encode())
+    written = {"graphviz": dot_path}
+    exe = dot if dot is not None else shutil.which("dot")
+    hint = f"dot -Tsvg {dot_path} -o {out / 'diagram.svg'}"
+    if exe is None or shutil.which(exe) is None:
+        return written, (
+            "Graphviz `dot` is not installed, so only the Graphviz text was written "
+            f"({dot_path}); install Graphviz (e.g. `apt-get install graphviz`) and run: {hint}"
+        )
+    try:
+        proc = subprocess.run(
+            [exe, "-Tsvg"], input=text.encode(), capture_output=True, timeout=120, check=False
+        )
+    except (OSError, subprocess.TimeoutExpired) as err:
+        return written, f"`{exe}` failed ({err}); only {dot_path} was written"
+    if proc.returncode != 0:
+        err = proc.stderr.decode(errors="replace").strip()
+        return written, f"`{exe} -Tsvg` failed ({err}); only {dot_path} was written"
+    svg_path = out / "diagram.svg"
+    write_atomic(svg_path, proc.stdout)
+    written["svg"] = svg_path
+    return written, None

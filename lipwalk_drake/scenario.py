@@ -13,6 +13,7 @@ from pathlib import Path
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_data, yaml_load_typed
 
 from lipwalk_drake.control_config import ControllerConfig, PlannerConfig, SwingConfig
+from lipwalk_drake.systems.schedule import SpeedCommand, validate_speed_commands
 
 __all__ = [
     "ContactConfig",
@@ -114,6 +115,9 @@ class OutputConfig:
 
     # Record a Meshcat animation and export replay.html.
     meshcat: bool = True
+    # Meshcat TCP port on localhost; 0 = the first free one of 7000-7099. A busy port falls
+    # back to a free one with a warning.
+    meshcat_port: int = 0
     # Replay frame rate [1/s]: 32 fps gives ~2.4 MB for 8 s.
     replay_fps: float = 32.0
     # Log period [s]: 1 kHz, the control rate.
@@ -137,6 +141,9 @@ class Scenario:
     controller: ControllerConfig = dc.field(default_factory=ControllerConfig)
     fall: FallConfig = dc.field(default_factory=FallConfig)
     output: OutputConfig = dc.field(default_factory=OutputConfig)
+    # Speed commands: each {t, e_des} sets the planner's desired orbit energy from time t [s]
+    # on (through its desired_orbit_energy input port); planner.e_des applies before the first.
+    speed_commands: list[SpeedCommand] = dc.field(default_factory=list)
 
 
 def _resolve_annotations(*classes: type) -> None:
@@ -158,6 +165,7 @@ _resolve_annotations(
     InitialState,
     FallConfig,
     OutputConfig,
+    SpeedCommand,
     Scenario,
 )
 
@@ -256,6 +264,18 @@ def _check(cond: bool, field: str, value: object, limit: str) -> None:
         raise ScenarioError(f"{field} = {value!r} is out of range: {limit}")
 
 
+def _check_finite(obj: object, path: str) -> None:
+    """Every float anywhere in the scenario must be finite (no NaN, no inf)."""
+    if dc.is_dataclass(obj):
+        for f in dc.fields(obj):
+            _check_finite(getattr(obj, f.name), f"{path}.{f.name}" if path else f.name)
+    elif isinstance(obj, list):
+        for i, item in enumerate(obj):
+            _check_finite(item, f"{path}[{i}]")
+    elif isinstance(obj, float):
+        _check(math.isfinite(obj), path, obj, "must be finite")
+
+
 def validate(s: Scenario) -> None:
     """Reject values the simulation cannot honour, naming the field, its value and the limit.
 
@@ -264,6 +284,8 @@ def validate(s: Scenario) -> None:
     """
     from lipwalk_drake import lip  # floor 0, no Drake
     from lipwalk_drake.model import LEG_LENGTH, NQ, NV
+
+    _check_finite(s, "")
 
     _check(s.duration > 0, "duration", s.duration, "must be > 0 s")
     _check(
@@ -355,6 +377,12 @@ def validate(s: Scenario) -> None:
         _check(len(g) == 4, f"controller.{name}", g, "4 values: theta, y_hip, x_swing, y_swing")
         _check(all(x > 0 for x in g), f"controller.{name}", g, "every gain must be > 0")
     _check(ct.torque_limit > 0, "controller.torque_limit", ct.torque_limit, "must be > 0 N*m")
+    _check(
+        s.output.meshcat_port == 0 or 1024 <= s.output.meshcat_port <= 65535,
+        "output.meshcat_port",
+        s.output.meshcat_port,
+        "0 (any free) or in [1024, 65535]",
+    )
     _check(s.output.replay_fps > 0, "output.replay_fps", s.output.replay_fps, "must be > 0")
     _check(
         0 < s.output.log_period <= 0.1,
@@ -362,3 +390,4 @@ def validate(s: Scenario) -> None:
         s.output.log_period,
         "must be in (0, 0.1] s",
     )
+    validate_speed_commands(s)

@@ -106,3 +106,60 @@ def test_touchdown_mask() -> None:
     np.testing.assert_array_equal(m, expected)
     m = metrics.touchdown_mask(t + 5.0, stance)  # default 0.03 s, offset start time
     assert m[0] and m[30] and not m[31] and m[400] and not m[400 + 31]
+
+
+def _walk_log(slide: float = 0.0, fx: float = 10.0, spike: float = 0.0):
+    """Two stances of a synthetic log: foot rolls (or slides by ``slide`` m) under load."""
+    n = 400
+    t = np.arange(n) * 0.001
+    stance = np.where(t < 0.2, 0, 1)
+    q = np.zeros((n, 7))
+    q[:, 0] = 0.5 * t  # hip moves at 0.5 m/s
+    roll = np.linspace(0.0, 0.3, n)  # shank absolute angle: right leg (3, 4), left (5, 6)
+    q[:, 3] = roll
+    q[:, 5] = roll
+    r = 0.01
+    # Pure rolling: centre x follows +r * angle; sliding adds a ramp within each stance.
+    phase = np.where(t < 0.2, t / 0.2, (t - 0.2) / 0.2)
+    foot_x = r * roll + slide * phase
+    xy = np.stack([foot_x, np.full(n, r)], axis=1)
+    force = np.tile([fx, 200.0], (n, 1))
+    force[200:205, 0] = spike  # a touchdown transient just after the stance change
+    return {
+        "t": t,
+        "q": q,
+        "stance": stance,
+        "force_right": force,
+        "force_left": force,
+        "foot_right_xy": xy,
+        "foot_left_xy": xy,
+        "orbit_energy": np.full(n, 0.3),
+        "tau": np.full((n, 4), -42.0),
+    }
+
+
+def test_judge_walk_rolling_is_not_slip():
+    j = metrics.judge_walk(_walk_log(), mu=0.4, e_des=0.25, foot_radius=0.01, last=0.3)
+    assert j["max_slip"] == pytest.approx(0.0, abs=1e-12)
+    assert j["steps"] == 1
+    assert j["speed"] == pytest.approx(0.5)
+    assert j["energy_error"] == pytest.approx(0.05)
+    assert j["peak_torque"] == 42.0
+    assert j["peak_ratio"] == pytest.approx(10.0 / 200.0)
+
+
+def test_judge_walk_sees_sliding_and_ignores_touchdown_spikes():
+    j = metrics.judge_walk(_walk_log(slide=0.003, spike=190.0), 0.4, 0.3, 0.01, last=0.3)
+    assert j["max_slip"] == pytest.approx(0.003, rel=0.02)
+    assert j["peak_ratio"] == pytest.approx(0.05)  # the 0.95 spike lies in the 30 ms window
+    j = metrics.judge_walk(_walk_log(spike=190.0), 0.4, 0.3, 0.01, last=0.3, window=0.001)
+    assert j["peak_ratio"] == pytest.approx(0.95)
+
+
+def test_contact_onset_mask_marks_30ms_after_each_touchdown():
+    t = np.arange(200) * 0.001
+    fz = np.zeros(200)
+    fz[50:120] = 300.0  # touchdown at 0.050 s, lift-off at 0.120 s
+    fz[150:] = 80.0  # second touchdown at 0.150 s
+    m = metrics.contact_onset_mask(t, fz, window=0.03)
+    assert np.flatnonzero(m).tolist() == list(range(50, 80)) + list(range(150, 180))

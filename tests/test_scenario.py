@@ -125,3 +125,18 @@ def test_unknown_key_in_a_file(tmp_path):
 def test_missing_file():
     with pytest.raises(ScenarioError, match="does not exist"):
         load_scenario("no/such/scenario.yaml")
+
+
+@pytest.mark.parametrize(
+    "override, field",
+    [
+        ("controller.kp=[400, .inf, 400, 400]", "controller.kp[1]"),
+        ("contact.mu=.nan", "contact.mu"),
+        ("pushes=[{force_x: .inf}]", "pushes[0].force_x"),
+    ],
+)
+def test_non_finite_values_are_rejected(override, field):
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(DIAGRAMS / "paper_edes05.yaml", [override])
+    assert str(err.value).startswith(f"{field} = ")
+    assert "finite" in str(err.value)

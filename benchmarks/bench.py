@@ -1,0 +1,107 @@
+"""Speed and memory benchmark: ``make bench`` (prints a table; its last line is the ratio).
+
+Measured in one process, interleaved and repeated:
+  * the default scenario's closed loop (Python planner, swing source, controller), 8 s;
+  * the same plant from the same state driven by Drake's compiled joint PD (mode "hold"), 8 s;
+  * the cost per call of each LeafSystem of the closed loop [us];
+  * peak memory (resident set) of this process;
+  * sweep throughput in episodes per minute for 1 and 2 worker processes.
+The last line is exactly ``closed_loop_vs_bare_plant: R``, R the median wall-time ratio.
+"""
+
+from __future__ import annotations
+
+import argparse
+import concurrent.futures as cf
+import resource
+import statistics
+import sys
+import time
+from pathlib import Path
+
+REPO = Path(__file__).resolve().parent.parent
+sys.path.insert(0, str(REPO))
+
+from lipwalk_drake.scenario import load_scenario  # noqa: E402
+from lipwalk_drake.simulate import run  # noqa: E402
+
+
+def _wall(scenario_name: str, overrides: list[str]) -> float:
+    scenario = load_scenario(scenario_name, overrides)
+    result = run(scenario, progress=False)
+    return result.wall_time, result
+
+
+def _episode(args: tuple[str, list[str]]) -> bool:
+    name, overrides = args
+    return run(load_scenario(name, overrides), progress=False).fell
+
+
+def throughput(workers: int, episodes: int, duration: float) -> float:
+    """Episodes per minute of ``duration``-second default-scenario runs over a process pool."""
+    jobs = [("paper_edes05", [f"duration={duration}", "output.meshcat=false"])] * episodes
+    with cf.ProcessPoolExecutor(max_workers=workers) as pool:
+        list(pool.map(_episode, jobs[:workers]))  # warm up imports in every worker
+        t0 = time.perf_counter()
+        list(pool.map(_episode, jobs))
+        wall = time.perf_counter() - t0
+    return 60.0 * episodes / wall
+
+
+def main() -> int:
+    p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--duration", type=float, default=8.0)
+    p.add_argument("--episodes", type=int, default=8, help="sweep episodes per pool size")
+    p.add_argument("--episode-duration", type=float, default=2.0)
+    args = p.parse_args()
+
+    common = [f"duration={args.duration}", "output.meshcat=false", "fall.stop_on_fall=false"]
+    closed, bare = [], []
+    sim_closed = None
+    for _ in range(args.repeats):
+        w, sim_closed = _wall("paper_edes05", common)
+        closed.append(w)
+        w, _ = _wall("paper_edes05", [*common, "controller.mode=hold", "pushes=[]"])
+        bare.append(w)
+    ratios = [c / b for c, b in zip(closed, bare)]
+
+    def row(name, values, unit):
+        print(
+            f"{name:<44} {statistics.median(values):>9.3f} {min(values):>9.3f} "
+            f"{max(values):>9.3f}  {unit}"
+        )
+
+    print(f"{'measure':<44} {'median':>9} {'min':>9} {'max':>9}")
+    row(f"closed loop, {args.duration:g} s simulated", closed, "s wall")
+    row(f"bare plant + compiled PD, {args.duration:g} s", bare, "s wall")
+    row("closed loop per simulated second", [c / args.duration for c in closed], "s/s")
+    row("bare plant per simulated second", [b / args.duration for b in bare], "s/s")
+    row("ratio closed / bare", ratios, "")
+    fell = sim_closed.fell if sim_closed is not None else None
+    print(f"closed loop walked without falling: {not fell}")
+
+    try:
+        from benchmarks.system_costs import system_costs  # per-LeafSystem costs
+
+        for name, us in system_costs().items():
+            print(f"{'cost per call: ' + name:<44} {us:>9.1f} us")
+    except ImportError:
+        pass
+
+    peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
+    print(f"{'peak memory (RSS, this process)':<44} {peak_mb:>9.0f} MB")
+    for workers in (1, 2):
+        epm = throughput(workers, args.episodes, args.episode_duration)
+        print(
+            f"{f'sweep throughput, {workers} worker(s)':<44} {epm:>9.1f} episodes/min "
+            f"({args.episode_duration:g} s episodes)"
+        )
+    children_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+    print(f"{'peak memory (RSS, largest worker)':<44} {children_mb:>9.0f} MB")
+    print(f"closed_loop_vs_bare_plant: {statistics.median(ratios):.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,191 @@
+"""Settings of the walking controller: LIP planner, swing trajectories, task-space controller.
+
+Every value the paper leaves open is a field here with its default and the reason for it. These
+dataclasses are nested into :class:`lipwalk_drake.scenario.Scenario` and loaded from YAML with
+``pydrake.common.yaml.yaml_load_typed``.
+
+Two families of fields:
+
+* the paper's own parameters (E_des, H, T_min, X = 0.5 mu y0, the clamps 0.6X / 1.6X, h, the
+  gains, the torque limit), used as printed;
+* *completions*: additions beyond the paper that make the method work on the Table 1 robot.
+  Each is a switchable field whose paper value is named in its comment. They take effect only
+  with ``controller.mode = "completed"`` (the default); ``controller.mode = "paper"`` switches
+  every completion to its paper value at once (see :func:`lipwalk_drake.gait.resolve`), so
+  ``--set controller.mode=paper`` runs the paper's method as written on the same scenario.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+
+
+@dc.dataclass
+class PlannerConfig:
+    """LIP foot-placement planner (paper section 2, eqs 3-18)."""
+
+    # Desired orbit energy E_des [J/kg] (eq 14). The paper runs 0 and 0.5.
+    e_des: float = 0.5
+    # Height y0 of the hip LIP [m] and the hip-height target H of eq (20). The paper uses 0.75 m.
+    height: float = 0.75
+    # Minimum step period T_min [s] of eq (12). 0.25 s: a 0.8 m leg swings through its natural
+    # pendulum half-period (pi*sqrt(0.4/9.81) ~ 0.63 s) about 2.5x as fast under 150 N*m, and
+    # E_max(X = 0.15 m, T_min, 0.75 m) = 0.67 J/kg then admits the paper's E_des = 0.5
+    # (T_min = 0.3 s would give E_max = 0.45 < 0.5).
+    t_min: float = 0.25
+    # Step trigger X = trigger_ratio * mu * y0 [m] (eq 11; the paper's ratio is 0.5). Used with
+    # lip_point = "hip" (the paper's planner).
+    trigger_ratio: float = 0.5
+    # Clamps of eq (18) on L_des as multiples of X (paper 0.6 and 1.6), lip_point = "hip".
+    step_min_ratio: float = 0.6
+    step_max_ratio: float = 1.6
+
+    # --- completions (paper values in brackets) -----------------------------------------------
+    # LIP point ["hip"]: "com" models the whole-body COM as the LIP at height com_height, with
+    # its velocity taken from the angular momentum about the stance foot, L / (m z0). At Table 2
+    # the COM is 4.2 cm ahead of the hip and 0.61 m high; with the hip as LIP point the model
+    # builds in ~+0.2 J/kg per step the planner cannot remove, so energy is not controllable.
+    lip_point: str = "com"
+    # LIP height z0 of the COM [m] (lip_point = "com"); also the COM-height target of the
+    # vertical task when controller.height_task = "com". 0.61 m: the COM height over the stance
+    # foot point at Table 2, where the hip stands at H = 0.75 m.
+    com_height: float = 0.61
+    # Step trigger of the COM LIP, X = ratio * mu * z0 [m] [paper: 0.5 * mu * y0], the ratio
+    # scheduled linearly on the scenario's energy target max(e_des, e_floor): from
+    # com_trigger_ratio_slow at e_floor to com_trigger_ratio at trigger_schedule_energy and
+    # above (fixed for a run: a change of the desired_orbit_energy input keeps X). A slower
+    # cadence than the paper's gives the swing leg 0.35-0.6 s per step, so its accelerations and
+    # their friction load stay moderate. Fast gaits (0.8: X = 0.195 m) need the time; slow gaits
+    # have little swing reaction to offset the LIP's own ratio L/z0 at touchdown, so a shorter
+    # step (0.75: X = 0.183 m, ratio 0.30) keeps the landing foot from sliding.
+    com_trigger_ratio: float = 0.8
+    com_trigger_ratio_slow: float = 0.75
+    trigger_schedule_energy: float = 0.5
+    # Clamps of L_des for the COM LIP, multiples of X [0.6, 1.6]. 1.1 X = 0.215 m keeps the
+    # touchdown LIP friction ratio L/z0 = 0.35 under mu = 0.4 (the touchdown impact adds to it;
+    # 1.15 X slid) and the foot inside the leg's reach (0.278 m ahead of the hip, whose COM is
+    # ~4 cm ahead).
+    com_step_min_ratio: float = 0.6
+    com_step_max_ratio: float = 1.10
+    # Floor on the planner's own energy target [J/kg] [0]: the planner tracks
+    # max(E_des, e_floor). E = 0 means coming to rest over the foot, a degenerate target for a
+    # correct LIP point (a target of exactly 0 stalls and falls); 0.15 keeps the COM moving.
+    e_floor: float = 0.15
+    # Phase s = (x + L')/(L' + X) after which L_des is frozen for the rest of the stance [1.0,
+    # i.e. recomputed up to the step]. 0.3: the energy estimate is settled after the touchdown
+    # transient, and the swing foot's goal no longer moves in the last part of its swing.
+    freeze_phase: float = 0.3
+    # After the freeze, L_des is re-planned only if the orbit energy moves by more than this
+    # [J/kg] from the value it was planned with [paper: always re-planned]. 0.05: ~5x the
+    # estimate's within-stance drift, while a 100 N x 0.1 s push changes it by ~0.2-0.4.
+    replan_energy: float = 0.05
+    # ... and only before this phase: a goal moved late in the swing asks for accelerations the
+    # friction cone cannot give (0.7: the last 30 % of the swing keeps its goal).
+    replan_phase: float = 0.7
+    # Move the step trigger closer (down to trigger_min_ratio * X) when even the longest step
+    # cannot bring the energy down to the target [False]: eq (6) removes
+    # g/(2 z0) (X^2 - L^2), so with L limited by friction only an earlier step removes more
+    # energy after a forward push. Decided with L_des, up to freeze_phase.
+    adaptive_trigger: bool = True
+    # Closest trigger, as a multiple of X [1]. 0.6: the swing still has ~0.25 s to reach.
+    trigger_min_ratio: float = 0.6
+    # ... and never so close that the stance would last less than this [s] (0: no bound); the
+    # LIP's closed-form solution gives where the point gets in that time. Off: 0.3 s fell after
+    # the forward push at E_des = 0.5 (the energy then came down too slowly).
+    trigger_min_time: float = 0.0
+    # When the stance switches ["position": when the LIP point reaches X]. "touchdown": when the
+    # swing foot's normal force passes touchdown_force once the LIP point is past
+    # touchdown_min_ratio * X; switching on position alone fails when the new stance foot has
+    # bounced off or not yet arrived.
+    switch: str = "touchdown"
+    # Swing-foot normal force that counts as touchdown [N]: ~13% of the 382 N weight, well
+    # above contact noise, reached within a few ms of landing.
+    touchdown_force: float = 50.0
+    # Touchdown is accepted only once x >= touchdown_min_ratio * X (a scuff at lift-off must not
+    # switch the stance, and an early landing would shorten the step the planner counted on).
+    touchdown_min_ratio: float = 0.9
+
+
+@dc.dataclass
+class SwingConfig:
+    """Swing-foot trajectory in the LIP point's horizontal position (section 3, eqs 19-28)."""
+
+    # Maximum swing-foot clearance h [m] (eq 23). 0.03 m: clears the ground (flat floor, 2 mm
+    # contact penetration) with margin while keeping the swing leg's vertical accelerations,
+    # and their share of the stance foot's friction load, low (0.04 m slipped after pushes).
+    # (Table 2 starts the swing foot 0.04 m high.)
+    clearance: float = 0.03
+    # ["paper"]: eqs (27)(28) as printed, two sine pieces in x_hip. "smooth": one curve over
+    # the whole stance in the phase s = (x + L')/(L' + X), horizontal 3s^2 - 2s^3 from where
+    # the swing foot actually is at lift-off to X + L_des, vertical 16 h s^2 (1-s)^2. The paper's
+    # curve asks for ~54 m/s^2 at lift-off after a short step; the smooth one peaks at lift-off
+    # and touchdown, where the swing reaction eases the stance foot's friction load.
+    shape: str = "smooth"
+    # Depth below the ground [m] the smooth swing target ends at, s = 1 [0]. 0: the descent
+    # slope below makes the touchdown sure without aiming into the ground (which lands early).
+    landing_depth: float = 0.0
+    # The smooth target reaches the ground descending at press_slope metres per metre of
+    # LIP-point travel and keeps descending beyond s = 1 until touchdown [0: tangent landing,
+    # then hold]. 0.15: a 0.1-0.15 m/s vertical landing speed, so the foot lands at s ~ 1
+    # despite small tracking errors, yet gently enough (0.3 m/s slid the landing foot by 3-4 mm
+    # in its first 30 ms).
+    press_slope: float = 0.15
+    # If > 0, the descent slope is instead press_speed / xdot_X per stance [m/s], xdot_X the
+    # LIP's speed at the trigger (eqs 3, 4), so the vertical landing speed is the same at every
+    # walking speed [0: fixed press_slope]. Off: 0.10-0.13 m/s slid more after a forward push
+    # at E_des = 0.5 than the fixed slope.
+    press_speed: float = 0.0
+    # Weight-transfer time after touchdown [s] [0]: the new swing foot is held where it is for
+    # this long while the new stance leg takes the load. 30 ms: ~1/3 of the contact period
+    # 2 pi sqrt(m/k) = 88 ms, enough to unload the trailing foot without a jerk.
+    weight_transfer: float = 0.03
+    # Landing guard [0: off]: while the swing foot's own horizontal progress sigma toward
+    # X + L_des is past guard_start, it may not come below guard_height (1 - sigma) /
+    # (1 - guard_start) [m]. A foot slowed down by the friction scaling then lands where it was
+    # sent, with little horizontal speed, instead of scuffing down short (which slid the new
+    # stance foot several cm after pushes). 1 cm over the last 20 % of the swing.
+    guard_height: float = 0.01
+    guard_start: float = 0.8
+
+
+@dc.dataclass
+class ControllerConfig:
+    """Task-space PD controller of eq (36)."""
+
+    # "paper": eq (36) exactly as written (and every completion off); "completed": eq (36)
+    # completed as described in lipwalk_drake/systems/controller.py.
+    mode: str = "completed"
+    # Task-space PD gains for [theta, y_hip, x_swing, y_swing] (eq 36). kp 400 1/s^2, kd 40 1/s:
+    # critically damped (kd = 2 sqrt(kp)) with a 20 rad/s bandwidth, well under the 1 kHz loop.
+    kp: list[float] = dc.field(default_factory=lambda: [400.0, 400.0, 400.0, 400.0])
+    kd: list[float] = dc.field(default_factory=lambda: [40.0, 40.0, 40.0, 40.0])
+    # Symmetric joint torque limit [N*m] for every actuator. 150 N*m: about 4x the static knee
+    # torque of the 38.9 kg robot at the Table 2 crouch, a size typical of electric leg actuators.
+    torque_limit: float = 150.0
+
+    # --- completions (paper values in brackets) -----------------------------------------------
+    # Use the 1-D null space of J_tsk so that the unactuated (torso pitch) row of eq (30)
+    # holds [False: q_ddot = J# P_ddot only]. Eq (36) leaves that row unbalanced: at Table 2 it
+    # commands 64.7 rad/s^2 of pitch and its feedback gain has an eigenvalue of -75, so the
+    # literal law destabilises for any positive gain. Still no inverse of M.
+    null_space: bool = True
+    # Track y = P - P_des(x(q)) with the swing targets' dependence on the phase x(q) inside
+    # the Jacobian (virtual constraints) [False: P_ddot_des from the LIP's x_ddot = g x / y0].
+    phase_in_jacobian: bool = True
+    # Vertical task ["hip": hip height H]. "com": the COM height com_height, so the LIP point
+    # really stays at its modelled height while the swing leg moves.
+    height_task: str = "com"
+    # Scale the swing part of the commanded acceleration down (closed form, no M^-1) whenever
+    # the predicted stance-foot |Fx| would pass friction_margin * mu * Fz [0: off]. 0.92 (0.37
+    # at mu = 0.4): a margin under mu for model error and the contact's compliance.
+    friction_margin: float = 0.92
+    # Likewise scale the swing part down whenever a predicted torque would pass torque_limit
+    # [False], so the saturation does not distort the posture tasks.
+    torque_scaling: bool = True
+    # The scaling acts on the horizontal swing row only (False) or on both swing rows (True).
+    # False: the horizontal swing acceleration is what loads the stance foot's friction.
+    scale_vertical: bool = False
+    # When the scaling binds, scale the swing foot's own horizontal acceleration (the foot
+    # coasts) instead of the phase-coupled row, which still drags the foot along with the LIP
+    # point at beta = 0 [False]. Off: it fell after the forward push at E_des = 0.5.
+    coast_swing: bool = False

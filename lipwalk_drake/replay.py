@@ -1,0 +1,275 @@
+"""Replays that explain themselves: Meshcat annotations drawn live and into the recording.
+
+:class:`ReplayAnnotator` is a LeafSystem that publishes, at the replay frame rate, under the
+Meshcat path ``/drake/annotations``:
+
+* ``force_right``, ``force_left``: the ground force on each foot as an arrow from the foot
+  point (1 m per :data:`NEWTONS_PER_METER` N), hidden while the foot is unloaded;
+* ``friction_cone``: the friction cone |Fx| <= mu Fz at the stance foot (apex at the foot
+  point, half-angle atan(mu)); the force arrow stays inside it while contact is consistent;
+* ``foothold``: the planned foothold of the swing foot, world x = foot_x + X_step + L_des
+  (eqs 11, 18), on the ground (only with the planner);
+* ``swing_target``: the swing-foot target P_des of the swing trajectory source (eqs 27-28 or
+  the smooth curve), only with the planner;
+* ``push``: the push as an arrow ending at the torso COM, shown only while it acts.
+
+Every ``SetTransform``/``SetProperty`` carries the context time, so while Meshcat is recording
+(``MeshcatVisualizer.StartRecording``) the annotations become part of the animation that
+``replay.html`` (``Meshcat.StaticHtml``) embeds: the file still opens offline.
+
+Wiring: :func:`add_replay_annotations` finds every system it needs by name in the builder
+(``plant``, ``foot_contact``, ``torso_push``, and when present ``lip_planner`` and
+``swing_trajectory``), so ``build_diagram`` needs one call after adding the visualizer.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from pydrake.geometry import Cylinder, Meshcat, MeshcatCone, Rgba, Sphere
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.systems.framework import Context, DiagramBuilder, EventStatus, LeafSystem
+
+from lipwalk_drake import model
+
+__all__ = [
+    "ANNOTATION_PATHS",
+    "NEWTONS_PER_METER",
+    "PREFIX",
+    "ReplayAnnotator",
+    "add_replay_annotations",
+]
+
+PREFIX = "annotations"
+#: Arrow scale: 1 m of arrow per this many newtons (the robot's weight, 382 N, is 0.48 m).
+NEWTONS_PER_METER = 800.0
+#: Forces below this [N] are not drawn.
+MIN_FORCE = 5.0
+#: Height of the drawn friction cone [m].
+CONE_HEIGHT = 0.3
+#: Lateral (world y) offset of each leg's foot [m], right and left (the hips in biped.urdf).
+LEG_Y = (-0.06, 0.06)
+ANNOTATION_PATHS = (
+    "force_right",
+    "force_left",
+    "friction_cone",
+    "foothold",
+    "swing_target",
+    "push",
+)
+
+_FORCE_RGBA = Rgba(0.1, 0.3, 0.9, 1.0)
+_PUSH_RGBA = Rgba(0.95, 0.5, 0.1, 1.0)
+_CONE_RGBA = Rgba(0.2, 0.8, 0.3, 0.25)
+_FOOTHOLD_RGBA = Rgba(0.95, 0.75, 0.1, 0.9)
+_TARGET_RGBA = Rgba(0.85, 0.1, 0.75, 0.9)
+
+
+class _Arrow:
+    """A cylinder with a cone head along a frame's +z, stretched per frame by ``scale``."""
+
+    def __init__(self, meshcat: Meshcat, path: str, rgba: Rgba, radius: float = 0.008) -> None:
+        self.meshcat = meshcat
+        self.path = path
+        self.head = 3.0 * radius
+        meshcat.SetObject(f"{path}/cylinder", Cylinder(radius, 1.0), rgba)
+        meshcat.SetObject(f"{path}/head", MeshcatCone(self.head, 2 * radius, 2 * radius), rgba)
+        meshcat.SetProperty(path, "visible", False)
+
+    def show(self, tail: np.ndarray, vector: np.ndarray, t: float) -> None:
+        """Draw from ``tail`` (world, m) along ``vector`` (world, m; head included)."""
+        length = float(np.linalg.norm(vector))
+        shaft = max(length - self.head, 1e-4)
+        direction = vector / length
+        mid = tail + direction * (0.5 * shaft)
+        rot = RotationMatrix.MakeFromOneVector(direction, 2)
+        mc = self.meshcat
+        mc.SetTransform(self.path, RigidTransform(rot, mid), t)
+        mc.SetProperty(f"{self.path}/cylinder", "scale", [1.0, 1.0, shaft], t)
+        mc.SetTransform(
+            f"{self.path}/head",
+            RigidTransform(
+                RotationMatrix.MakeXRotation(math.pi), [0.0, 0.0, 0.5 * shaft + self.head]
+            ),
+            t,
+        )
+        mc.SetProperty(self.path, "visible", True, t)
+
+    def hide(self, t: float) -> None:
+        self.meshcat.SetProperty(self.path, "visible", False, t)
+
+
+class ReplayAnnotator(LeafSystem):
+    """Publishes the contact forces, friction cone, foothold, swing target and push to Meshcat.
+
+    Input ports:
+        plant_state (14): plant q, v [m, rad, m/s, rad/s].
+        foot_forces_W (4): [right Fx, right Fz, left Fx, left Fz] on the feet, world [N].
+        push_force_W (2): applied push [Fx, Fz] [N].
+        planner_state (optional, n): the planner's state vector (``lip_planner``), fields named
+            by ``planner_fields`` (stance, foot_x_W, foot_z_W, L_des, X_step).
+        task_targets (optional, 20): the swing trajectory source's targets, P_des first, task
+            order [theta, y_height, x_swing, y_swing] in the stance-foot frame [m].
+
+    Args:
+        meshcat: where to draw.
+        mu: friction coefficient (the cone's half-angle is atan(mu)).
+        period: publish period [s] (the replay's frame period).
+        planner_fields: name -> index of the planner's state vector, or None without a planner.
+        planner_size: length of the planner state vector.
+        with_swing_targets: declare the ``task_targets`` input.
+    """
+
+    def __init__(
+        self,
+        meshcat: Meshcat,
+        mu: float,
+        period: float,
+        planner_fields: dict[str, int] | None = None,
+        planner_size: int = 0,
+        with_swing_targets: bool = False,
+    ) -> None:
+        super().__init__()
+        self.set_name("replay_annotations")
+        self._meshcat = meshcat
+        self._mu = float(mu)
+        self._fields = planner_fields
+        self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
+        self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
+        self._push_in = self.DeclareVectorInputPort("push_force_W", 2)
+        self._plan_in = (
+            self.DeclareVectorInputPort("planner_state", planner_size)
+            if planner_fields is not None
+            else None
+        )
+        self._swing_in = (
+            self.DeclareVectorInputPort("task_targets", 20) if with_swing_targets else None
+        )
+        self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
+        self.DeclareForcedPublishEvent(self._publish)
+        p = PREFIX
+        self._arrows = [
+            _Arrow(meshcat, f"{p}/force_right", _FORCE_RGBA),
+            _Arrow(meshcat, f"{p}/force_left", _FORCE_RGBA),
+        ]
+        self._push = _Arrow(meshcat, f"{p}/push", _PUSH_RGBA, radius=0.012)
+        r = CONE_HEIGHT * self._mu
+        meshcat.SetObject(f"{p}/friction_cone", MeshcatCone(CONE_HEIGHT, r, r), _CONE_RGBA)
+        meshcat.SetObject(f"{p}/foothold", Cylinder(0.03, 0.004), _FOOTHOLD_RGBA)
+        meshcat.SetObject(f"{p}/swing_target", Sphere(0.015), _TARGET_RGBA)
+        for name in ("foothold", "swing_target"):
+            meshcat.SetProperty(f"{p}/{name}", "visible", False)
+
+    def _planner(self, context: Context) -> np.ndarray | None:
+        if self._plan_in is None or not self._plan_in.HasValue(context):
+            return None
+        return self._plan_in.Eval(context)
+
+    def _publish(self, context: Context) -> EventStatus:
+        t = context.get_time()
+        mc = self._meshcat
+        x = self._state_in.Eval(context)
+        q = x[: model.NQ]
+        forces = self._forces_in.Eval(context)
+        feet = model.foot_points(q)
+        plan = self._planner(context)
+        f = self._fields or {}
+        if plan is not None and "stance" in f:
+            stance = int(round(plan[f["stance"]]))
+        else:  # no planner: the more loaded foot
+            stance = model.LEFT if forces[3] > forces[1] else model.RIGHT
+        for leg, arrow in enumerate(self._arrows):
+            fx, fz = forces[2 * leg], forces[2 * leg + 1]
+            if math.hypot(fx, fz) < MIN_FORCE or not np.isfinite([fx, fz]).all():
+                arrow.hide(t)
+                continue
+            tail = np.array([feet[leg, 0], LEG_Y[leg], feet[leg, 1]])
+            arrow.show(tail, np.array([fx, 0.0, fz]) / NEWTONS_PER_METER, t)
+        foot = np.array([feet[stance, 0], LEG_Y[stance], feet[stance, 1]])
+        mc.SetTransform(f"{PREFIX}/friction_cone", RigidTransform(foot), t)
+
+        swing = 1 - stance
+        shown = {"foothold": False, "swing_target": False}
+        if plan is not None and {"foot_x_W", "L_des", "X_step"} <= f.keys():
+            xf = plan[f["foot_x_W"]] + plan[f["X_step"]] + plan[f["L_des"]]
+            if np.isfinite(xf):
+                mc.SetTransform(f"{PREFIX}/foothold", RigidTransform([xf, LEG_Y[swing], 0.002]), t)
+                shown["foothold"] = True
+        if plan is not None and self._swing_in is not None and "foot_x_W" in f:
+            targets = self._swing_in.Eval(context)
+            z0 = plan[f["foot_z_W"]] if "foot_z_W" in f else feet[stance, 1]
+            p = [plan[f["foot_x_W"]] + targets[2], LEG_Y[swing], z0 + targets[3]]
+            if np.isfinite(p).all():
+                mc.SetTransform(f"{PREFIX}/swing_target", RigidTransform(p), t)
+                shown["swing_target"] = True
+        for name, visible in shown.items():
+            mc.SetProperty(f"{PREFIX}/{name}", "visible", visible, t)
+
+        push = self._push_in.Eval(context)
+        if math.hypot(push[0], push[1]) >= MIN_FORCE:
+            th = q[model.Q_PITCH]
+            com = np.array(
+                [
+                    q[model.Q_X] + model.TORSO_COM * math.sin(th),
+                    0.0,
+                    q[model.Q_Z] + model.TORSO_COM * math.cos(th),
+                ]
+            )
+            vec = np.array([push[0], 0.0, push[1]]) / NEWTONS_PER_METER * 2.0
+            self._push.show(com - vec, vec, t)
+        else:
+            self._push.hide(t)
+        return EventStatus.Succeeded()
+
+
+def add_replay_annotations(
+    builder: DiagramBuilder, meshcat: Meshcat, scenario
+) -> ReplayAnnotator | None:
+    """Add a :class:`ReplayAnnotator` to ``builder`` and connect it by system names.
+
+    Needs ``plant``, ``foot_contact`` and ``torso_push`` in the builder; uses ``lip_planner``
+    (its ``planner_state``) and ``swing_trajectory`` (its ``task_targets``) when present.
+    Publishes at ``scenario.output.replay_fps``. Idempotent: returns the existing annotator
+    when the builder already has one, and None when ``meshcat`` is None.
+    """
+    if meshcat is None:
+        return None
+    if builder.HasSubsystemNamed("replay_annotations"):
+        return builder.GetSubsystemByName("replay_annotations")
+    plant = builder.GetSubsystemByName("plant")
+    contact = builder.GetSubsystemByName("foot_contact")
+    push = builder.GetSubsystemByName("torso_push")
+    fields = None
+    size = 0
+    planner = swing = None
+    if builder.HasSubsystemNamed("lip_planner"):
+        planner = builder.GetSubsystemByName("lip_planner")
+        try:
+            from lipwalk_drake.systems.planner import NSTATE, S
+
+            fields, size = dict(S), int(NSTATE)
+        except ImportError:  # pragma: no cover - the planner module defines both
+            planner = None
+    if planner is not None and builder.HasSubsystemNamed("swing_trajectory"):
+        swing = builder.GetSubsystemByName("swing_trajectory")
+    annotator = builder.AddSystem(
+        ReplayAnnotator(
+            meshcat,
+            mu=scenario.contact.mu,
+            period=1.0 / scenario.output.replay_fps,
+            planner_fields=fields,
+            planner_size=size,
+            with_swing_targets=swing is not None,
+        )
+    )
+    builder.Connect(plant.get_state_output_port(), annotator.GetInputPort("plant_state"))
+    builder.Connect(contact.GetOutputPort("foot_forces_W"), annotator.GetInputPort("foot_forces_W"))
+    builder.Connect(push.GetOutputPort("push_force_W"), annotator.GetInputPort("push_force_W"))
+    if planner is not None:
+        builder.Connect(
+            planner.GetOutputPort("planner_state"), annotator.GetInputPort("planner_state")
+        )
+    if swing is not None:
+        builder.Connect(swing.GetOutputPort("task_targets"), annotator.GetInputPort("task_targets"))
+    return annotator

@@ -1,0 +1,281 @@
+"""TaskSpaceController: joint torques from the task targets (paper section 4, eq 36).
+
+Both modes use the pinned-stance dynamics of :mod:`lipwalk_drake.dynamics` in the paper's
+coordinates q_e and never form the inverse of an inertia matrix (only the 4x4 J J^T of the
+pseudo-inverse of eq 32 is solved).
+
+``mode = "paper"`` -- eq (36) as written::
+
+    qdd = J# (Pdd_des - Kp e - Kd edot) + d(J#)/dt Pdot          (eq 33)
+    tau = S (M qdd + C qdot + G)                                 (eqs 34-36)
+
+(``C J# Pdot`` is evaluated as ``C qdot``, equal when qdot lies in the row space of J;
+d(J#)/dt from Jdot = dJ/dq_e . qdot by a directional difference). The fifth (unactuated) row
+of eq (30) is not enforced, and the task targets use the LIP's x_ddot = g x / y0.
+
+``mode = "completed"`` (each item switchable in ControllerConfig / PlannerConfig / SwingConfig):
+
+* ``phase_in_jacobian``: track y = P(q) - P_des(x(q)) with x(q) the LIP point (virtual
+  constraints): J_y = J - P_des' J_x, Jdot_y qdot = Jdot qdot - P_des'' xdot^2 - P_des' Jdot_x
+  qdot, commanded ydd = -Kp y - Kd ydot;
+* ``null_space``: qdd = J_y# r + alpha n, n the null vector of J_y, alpha such that the
+  unactuated row M_5 qdd + (C qdot + G)_5 = 0 holds (no M^-1): the task accelerations are then
+  exactly those commanded, if the foot holds;
+* ``height_task = "com"``: the vertical task is the COM height instead of the hip height;
+* ``friction_margin`` / ``torque_scaling``: the horizontal swing row's command (both swing rows
+  with ``scale_vertical``) is scaled by the largest beta in [0, 1] for which the predicted
+  torques stay within the limit and the predicted stance-foot force within |Fx| <= margin mu
+  Fz, Fz the lesser of the predicted and the measured normal force (torques and the ground
+  force lambda = (M vdot + C v - tau_g)[base x, z] are affine in beta, so beta is closed form);
+  not applied during the weight-transfer time after a touchdown, when the trailing foot still
+  carries load the pinned model does not see;
+* the landing guard of the swing source enters J_y like the phase: y_sw - y_guard(x_sw(q));
+* torques saturate at +-torque_limit in both modes.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.multibody.tree import JacobianWrtVariable
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
+
+from lipwalk_drake import model
+from lipwalk_drake.dynamics import PAPER_TO_ACTUATOR, UNACTUATED, PinnedStanceDynamics, PinnedTerms
+from lipwalk_drake.gait import Gait
+from lipwalk_drake.systems.planner import NSTATE, S
+
+_MINORS = np.array([[j for j in range(5) if j != i] for i in range(5)])
+_SIGNS = np.array([1.0, -1.0, 1.0, -1.0, 1.0])
+
+
+def null_vector(J: np.ndarray) -> np.ndarray:
+    """Null vector of a rank-4 (4, 5) matrix by cofactors (generalized cross product)."""
+    return _SIGNS * np.linalg.det(J[:, _MINORS].transpose(1, 0, 2))
+
+
+def _beta_limit(g0: np.ndarray, g1: np.ndarray) -> float:
+    """Largest beta in [0, 1] with g0 + beta g1 <= 0 for every row that holds at beta = 0."""
+    beta = 1.0
+    for a, b in zip(g0, g1, strict=True):
+        if a + b > 0.0 and b > 0.0:
+            beta = min(beta, max(0.0, -a / b))
+    return beta
+
+
+class TaskSpaceController(LeafSystem):
+    """Task-space PD controller of eq (36), paper or completed.
+
+    Input ports:
+        plant_state (14): plant q, v.
+        planner_state (NSTATE): the planner's state vector (stance leg, stance foot, ...).
+        task_targets (20), landing_guard (2): the swing source's outputs.
+        foot_forces_W (4): measured ground force on [right Fx, Fz, left Fx, Fz] [N], world
+            (optional; bounds the friction cone of the swing scaling).
+    Output ports:
+        actuation (4): joint torques [N m] in plant actuation order (right_hip, right_knee,
+            left_hip, left_knee), saturated at +-torque_limit.
+        diagnostics (4): [beta (swing scale), predicted Fx_S, predicted Fz_S [N], unactuated
+            residual (M qdd + C qdot + G)_5 [N m]].
+    """
+
+    def __init__(self, plant: MultibodyPlant, gait: Gait) -> None:
+        super().__init__()
+        self.set_name("task_space_controller")
+        self._g = gait
+        self._plant = plant
+        self._dyn = PinnedStanceDynamics(plant)
+        self._terms = PinnedTerms()
+        self._kp = np.array(gait.kp)
+        self._kd = np.array(gait.kd)
+        self._lim = gait.torque_limit
+        self._use_com = gait.height_task == "com" or (
+            gait.lip_point == "com" and gait.phase_in_jacobian
+        )
+        self._world = plant.world_frame()
+        self._diag = np.zeros(4)
+        self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
+        self._plan_in = self.DeclareVectorInputPort("planner_state", NSTATE)
+        self._tgt_in = self.DeclareVectorInputPort("task_targets", 20)
+        self._guard_in = self.DeclareVectorInputPort("landing_guard", 2)
+        self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
+        deps = {
+            self._state_in.ticket(),
+            self._plan_in.ticket(),
+            self._tgt_in.ticket(),
+            self._guard_in.ticket(),
+            self._forces_in.ticket(),
+        }
+        self.DeclareVectorOutputPort("actuation", model.NU, self._calc, prerequisites_of_calc=deps)
+        self.DeclareVectorOutputPort("diagnostics", 4, self._calc_diag, prerequisites_of_calc=deps)
+
+    # -- helpers ----------------------------------------------------------------------------
+    def _com_rows(self, t: PinnedTerms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """COM position (x, z) [m], its q_e Jacobian (2, 5) and Jdot qdot (2,) at the state."""
+        plant, ctx = self._plant, self._dyn.context
+        kV = JacobianWrtVariable.kV
+        c = plant.CalcCenterOfMassPositionInWorld(ctx)
+        Jc = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, kV, self._world, self._world)[
+            0::2
+        ]
+        bc = plant.CalcBiasCenterOfMassTranslationalAcceleration(ctx, kV, self._world, self._world)[
+            0::2
+        ]
+        return c[0::2], Jc @ t.T, Jc @ t.Tdv + bc
+
+    def _torques(self, context: Context) -> np.ndarray:
+        g = self._g
+        xs = self._state_in.Eval(context)
+        plan = self._plan_in.Eval(context)
+        tgt = self._tgt_in.Eval(context)
+        q, v = xs[:7], xs[7:]
+        stance = int(plan[S["stance"]])
+        t = self._dyn.compute(q, v, stance, self._terms)
+        P, J, Jdv, qd = t.P.copy(), t.J.copy(), t.Jdv.copy(), t.qd
+        pd, vd, ad = tgt[0:4], tgt[4:8], tgt[8:12]
+        foot_z = q[model.Q_Z] - P[1]
+        if self._use_com:
+            c, Jc, bc = self._com_rows(t)
+            if g.height_task == "com":
+                P[1], J[1], Jdv[1] = c[1] - foot_z, Jc[1], bc[1]
+        if g.mode == "paper":
+            return self._paper(t, P, J, Jdv, qd, pd, vd, ad)
+        if g.phase_in_jacobian:
+            if g.lip_point == "com":
+                Jx, Jdvx = Jc[0], bc[0]
+            else:
+                Jx, Jdvx = t.T[model.Q_X], t.Tdv[model.Q_X]
+            d1, d2 = tgt[12:16], tgt[16:20]
+            xd = Jx @ qd
+            J = J - np.outer(d1, Jx)
+            guard = self._guard_in.Eval(context) if self._guard_in.HasValue(context) else (0.0, 0.0)
+            if guard[0] != 0.0:  # landing guard: the y_sw target depends on x_sw(q)
+                xsd = t.J[2] @ qd
+                J[3] -= guard[0] * t.J[2]
+                Jdv[3] -= guard[1] * xsd * xsd + guard[0] * t.Jdv[2]
+            e = P - pd
+            # pd already is P_des(x); the slope terms replace vd, ad.
+            ed = J @ qd
+            Jdv = Jdv - d2 * (xd * xd) - d1 * Jdvx
+            cmd = -self._kp * e - self._kd * ed - Jdv
+        else:
+            e = P - pd
+            ed = J @ qd - vd
+            cmd = ad - self._kp * e - self._kd * ed - Jdv
+        # Split the command into the swing row(s) (b), scaled by beta, and the rest (a).
+        ra = cmd.copy()
+        ra[2] = 0.0
+        if g.scale_vertical:
+            ra[3] = 0.0
+        rb = cmd - ra
+        in_transfer = (
+            plan[S["t_touchdown"]] >= 0.0
+            and context.get_time() - plan[S["t_touchdown"]] < g.weight_transfer
+        )
+        fz_meas = (
+            self._forces_in.Eval(context)[2 * stance + 1]
+            if self._forces_in.HasValue(context)
+            else np.inf
+        )
+        ta, tb, la, lb = self._family(t, J, ra, rb)
+        beta = 1.0 if in_transfer else self._beta(ta, tb, la, lb, fz_meas)
+        if beta < 1.0 and g.coast_swing and g.phase_in_jacobian:
+            # The phase-coupled swing row keeps the foot locked to the LIP point's progress even
+            # at beta = 0. Coasting instead scales the foot's own horizontal acceleration,
+            # x_sw_ddot = beta (Pdd_des,x - kp e - kd edot) with Pdd_des,x from x_ddot = g x/z0.
+            J2 = J.copy()
+            J2[2] = t.J[2]
+            ra2 = ra.copy()
+            ra2[2] = -t.Jdv[2]
+            rb2 = np.zeros(4)
+            rb2[2] = tgt[10] - self._kp[2] * e[2] - self._kd[2] * (t.J[2] @ qd - tgt[6])
+            f2 = self._family(t, J2, ra2, rb2)
+            b2 = self._beta(*f2, fz_meas)
+            ta, tb, la, lb = f2
+            beta = b2
+        tau = ta + beta * tb
+        lam = la + beta * lb
+        self._diag[:] = (beta, lam[0], lam[1], tau[UNACTUATED])
+        return tau[:4]
+
+    def _family(self, t: PinnedTerms, J: np.ndarray, ra: np.ndarray, rb: np.ndarray):
+        """Torques and ground force affine in beta: (tau_a, tau_b, lambda_a, lambda_b).
+
+        qdd = J# (ra + beta rb) (+ the null-space term that balances the unactuated row),
+        tau = M qdd + C qdot + G (paper order, 5 rows; the 5th is the residual).
+        """
+        A = J @ J.T
+        sol = np.linalg.solve(A, np.column_stack((ra, rb)))
+        qa = J.T @ sol[:, 0]
+        qb = J.T @ sol[:, 1]
+        h = t.Cv + t.G
+        M = t.M
+        if self._g.null_space:
+            n = null_vector(J)
+            m5n = M[UNACTUATED] @ n
+            qa = qa - ((M[UNACTUATED] @ qa + h[UNACTUATED]) / m5n) * n
+            qb = qb - ((M[UNACTUATED] @ qb) / m5n) * n
+        ta = M @ qa + h
+        tb = M @ qb
+        la = self._dyn.ground_force(t, qa)
+        lb = t.M_full[0:2] @ (t.T @ qb)
+        return ta, tb, la, lb
+
+    def _beta(self, ta, tb, la, lb, fz_meas: float) -> float:
+        """Largest beta in [0, 1] within the torque limit and the friction margin."""
+        g = self._g
+        beta = 1.0
+        if g.torque_scaling:
+            beta = min(
+                beta,
+                _beta_limit(
+                    np.concatenate((ta[:4] - self._lim, -ta[:4] - self._lim)),
+                    np.concatenate((tb[:4], -tb[:4])),
+                ),
+            )
+        if g.friction_limit > 0.0:
+            mu = g.friction_limit
+            # The rigid pinned model cannot foresee the contact's own vertical oscillation
+            # after touchdown, so the measured normal force also bounds the cone.
+            fz_a, fz_b = la[1], lb[1]
+            if fz_meas < la[1]:
+                fz_a, fz_b = fz_meas, 0.0
+            beta = min(
+                beta,
+                _beta_limit(
+                    np.array([la[0] - mu * fz_a, -la[0] - mu * fz_a]),
+                    np.array([lb[0] - mu * fz_b, -lb[0] - mu * fz_b]),
+                ),
+            )
+        return beta
+
+    def _paper(self, t: PinnedTerms, P, J, Jdv, qd, pd, vd, ad) -> np.ndarray:
+        """Eq (36) literally: qdd = J# (Pdd_des - Kp e - Kd edot) + d(J#)/dt Pdot."""
+        A = J @ J.T
+        Pdot = J @ qd
+        e, ed = P - pd, Pdot - vd
+        r = ad - self._kp * e - self._kd * ed
+        # Jdot by a directional difference of J along qdot (same stance, positions only).
+        hstep = 1e-6
+        q = self._plant.GetPositions(self._dyn.context).copy()
+        # T qd is the plant's qdot with the foot pinned (positions' rates equal v here).
+        J1 = self._dyn.compute(q + hstep * (t.T @ qd), np.zeros(7), t.stance, dynamics=False).J
+        Jd = (J1 - J) / hstep
+        Ainv_r = np.linalg.solve(A, r)
+        Ainv_P = np.linalg.solve(A, Pdot)
+        # d(J#)/dt = Jd^T A^-1 - J^T A^-1 (Jd J^T + J Jd^T) A^-1
+        dJs_Pdot = Jd.T @ Ainv_P - J.T @ np.linalg.solve(A, (Jd @ J.T + J @ Jd.T) @ Ainv_P)
+        qdd = J.T @ Ainv_r + dJs_Pdot
+        tau = t.M @ qdd + t.Cv + t.G
+        lam = self._dyn.ground_force(t, qdd)
+        self._diag[:] = (1.0, lam[0], lam[1], tau[UNACTUATED])
+        return tau[:4]
+
+    def _calc(self, context: Context, out: BasicVector) -> None:
+        tau = self._torques(context)
+        u = np.clip(tau[PAPER_TO_ACTUATOR], -self._lim, self._lim)
+        out.SetFromVector(u)
+
+    def _calc_diag(self, context: Context, out: BasicVector) -> None:
+        self._torques(context)
+        out.SetFromVector(self._diag)

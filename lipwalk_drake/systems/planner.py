@@ -1,0 +1,213 @@
+"""LipFootPlacementPlanner: when to step and where (paper eqs 3, 11, 15, 18).
+
+State (one discrete vector, changed only by a periodic discrete update at the plant's time
+step) -- see :data:`STATE_FIELDS`. The LIP point is the hip (paper) or the whole-body COM
+(completion, ``planner.lip_point``), its position taken relative to the stance foot point and
+its velocity from the hip velocity (paper) or from the angular momentum about the stance foot,
+L_y / (m z0) (completion).
+
+Each tick: (1) stance switch -- paper: the LIP point reaches x >= X; completed: the swing foot's
+normal force passes ``touchdown_force`` once x >= ``touchdown_min_ratio`` X_step. A switch sets
+the new stance leg and stance foot (the actual swing foot point), x_start = -L', the new swing
+foot's lift-off position and the step count. (2) planning -- on a switch and while the phase
+s < ``freeze_phase``, (X_step, L_des) = :func:`lipwalk_drake.gait.plan_step` of the current
+orbit energy (eqs 15, 18 and the adaptive trigger); later in the stance L_des is re-planned only
+if the energy moves by more than ``replan_energy`` (a push) before ``replan_phase``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+
+from lipwalk_drake import lip, model
+from lipwalk_drake.gait import Gait, plan_step
+
+#: Layout of the planner's discrete state (and of its ``planner_state`` output).
+STATE_FIELDS = (
+    "stance",  # 0 right, 1 left
+    "foot_x_W",  # stance foot point, world x [m]
+    "foot_z_W",  # stance foot point, world z [m]
+    "x_start_S",  # LIP point x in S when this stance began (= -L') [m]
+    "L_prev",  # L'_des [m]
+    "L_des",  # L_des [m] (eq 18)
+    "steps",  # stance switches so far
+    "t_touchdown",  # time of the last stance switch [s] (-1 before the first)
+    "swing_x0_S",  # swing foot x in S at lift-off [m]
+    "swing_y0_S",  # swing foot y in S at lift-off [m]
+    "X_step",  # step trigger of this stance [m] (eq 11, or closer: gait.plan_step)
+    "E_plan",  # orbit energy the current L_des was planned with [J/kg]
+)
+S = {name: i for i, name in enumerate(STATE_FIELDS)}
+NSTATE = len(STATE_FIELDS)
+
+
+class LipState:
+    """Computes the LIP point state of the planner with a private plant context."""
+
+    def __init__(self, plant: MultibodyPlant, gait: Gait) -> None:
+        self._plant = plant
+        self._ctx = plant.CreateDefaultContext()
+        self._gait = gait
+        self._mass = plant.CalcTotalMass(self._ctx)
+        self._p = np.zeros(3)
+
+    def __call__(
+        self, q: np.ndarray, v: np.ndarray, foot_x: float, foot_z: float
+    ) -> tuple[float, float]:
+        """(x, xdot) of the LIP point in S [m, m/s]."""
+        g = self._gait
+        if g.lip_point == "hip":
+            return q[model.Q_X] - foot_x, v[model.Q_X]
+        plant, ctx = self._plant, self._ctx
+        plant.SetPositions(ctx, q)
+        plant.SetVelocities(ctx, v)
+        p = self._p
+        p[0], p[2] = foot_x, foot_z
+        com = plant.CalcCenterOfMassPositionInWorld(ctx)
+        h = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, p).rotational()[1]
+        return com[0] - foot_x, h / (self._mass * g.z0)
+
+
+def initial_state(q0: np.ndarray, gait: Gait) -> np.ndarray:
+    """Planner state for plant positions ``q0`` at rest: the lower foot stands."""
+    feet = model.foot_points(q0)
+    stance = model.RIGHT if feet[model.RIGHT, 1] <= feet[model.LEFT, 1] else model.LEFT
+    if gait.lip_point == "hip":
+        x = q0[model.Q_X] - feet[stance, 0]
+    else:
+        x = model.com_position(q0)[0] - feet[stance, 0]
+    s = np.zeros(NSTATE)
+    s[S["stance"]] = stance
+    s[S["foot_x_W"]], s[S["foot_z_W"]] = feet[stance]
+    s[S["x_start_S"]] = min(x, 0.5 * gait.X)
+    s[S["L_prev"]] = gait.X
+    e0 = lip.orbit_energy(x, 0.0, gait.z0, gait.g)
+    s[S["X_step"]], s[S["L_des"]] = plan_step(e0, x, max(gait.e_des, gait.e_floor), gait)
+    s[S["E_plan"]] = e0
+    s[S["t_touchdown"]] = -1.0
+    s[S["swing_x0_S"]] = feet[1 - stance, 0] - feet[stance, 0]
+    s[S["swing_y0_S"]] = feet[1 - stance, 1] - feet[stance, 1]
+    return s
+
+
+class LipFootPlacementPlanner(LeafSystem):
+    """Foot placement controller of section 2 with contact-consistent step trigger.
+
+    Input ports:
+        plant_state (14): plant q, v (plant order, SI).
+        foot_forces_W (4): ground force on [right Fx, right Fz, left Fx, left Fz] [N], world.
+        desired_orbit_energy (1): E_des [J/kg]; unconnected -> the scenario's planner.e_des.
+    Output ports:
+        stance_leg (1): 0 right, 1 left.
+        stance_foot_x (1): world x of the stance foot point [m].
+        step_lengths (2): [L'_des, L_des] [m].
+        orbit_energy (1): eq (3) of the planner's LIP point about the stance foot [J/kg].
+        planner_state (NSTATE): the whole state vector, :data:`STATE_FIELDS`.
+    """
+
+    def __init__(self, plant: MultibodyPlant, gait: Gait, q0: np.ndarray, time_step: float) -> None:
+        super().__init__()
+        self.set_name("lip_planner")
+        self._gait = gait
+        self._lip = LipState(plant, gait)
+        self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
+        self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
+        self._edes_in = self.DeclareVectorInputPort("desired_orbit_energy", 1)
+        self._x0 = initial_state(q0, gait)
+        self._xd = self.DeclareDiscreteState(BasicVector(self._x0))
+        self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
+        xd_ticket = {self.xd_ticket()}
+        self.DeclareVectorOutputPort(
+            "stance_leg",
+            1,
+            lambda c, o: o.SetAtIndex(0, c.get_discrete_state(0)[0]),
+            prerequisites_of_calc=xd_ticket,
+        )
+        self.DeclareVectorOutputPort(
+            "stance_foot_x",
+            1,
+            lambda c, o: o.SetAtIndex(0, c.get_discrete_state(0)[1]),
+            prerequisites_of_calc=xd_ticket,
+        )
+        self.DeclareVectorOutputPort(
+            "step_lengths", 2, self._calc_steps, prerequisites_of_calc=xd_ticket
+        )
+        self.DeclareVectorOutputPort(
+            "planner_state",
+            NSTATE,
+            lambda c, o: o.SetFromVector(c.get_discrete_state(0).value()),
+            prerequisites_of_calc=xd_ticket,
+        )
+        self.DeclareVectorOutputPort(
+            "orbit_energy",
+            1,
+            self._calc_energy,
+            prerequisites_of_calc={self.xd_ticket(), self._state_in.ticket()},
+        )
+
+    @property
+    def gait(self) -> Gait:
+        """The effective gait parameters."""
+        return self._gait
+
+    def _e_target(self, context: Context) -> float:
+        e = self._edes_in.Eval(context)[0] if self._edes_in.HasValue(context) else self._gait.e_des
+        return max(e, self._gait.e_floor)
+
+    def _calc_steps(self, context: Context, out: BasicVector) -> None:
+        s = context.get_discrete_state(0).value()
+        out.SetAtIndex(0, s[S["L_prev"]])
+        out.SetAtIndex(1, s[S["L_des"]])
+
+    def _calc_energy(self, context: Context, out: BasicVector) -> None:
+        s = context.get_discrete_state(0).value()
+        xs = self._state_in.Eval(context)
+        x, xd = self._lip(xs[:7], xs[7:], s[S["foot_x_W"]], s[S["foot_z_W"]])
+        out.SetAtIndex(0, lip.orbit_energy(x, xd, self._gait.z0, self._gait.g))
+
+    def _update(self, context: Context, discrete: DiscreteValues) -> None:
+        g = self._gait
+        s = context.get_discrete_state(0).value().copy()
+        xs = self._state_in.Eval(context)
+        q, v = xs[:7], xs[7:]
+        stance = int(s[S["stance"]])
+        x, xd = self._lip(q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
+        X_step = s[S["X_step"]]
+        if g.switch == "position":
+            switch = x >= X_step
+        else:
+            f = self._forces_in.Eval(context)
+            fz_swing = f[2 * (1 - stance) + 1]
+            switch = x >= g.touchdown_min_ratio * X_step and fz_swing > g.touchdown_force
+        e_target = self._e_target(context)
+        if switch:
+            feet = model.foot_points(q)
+            new = 1 - stance
+            s[S["stance"]] = new
+            s[S["foot_x_W"]], s[S["foot_z_W"]] = feet[new]
+            x, xd = self._lip(q, v, feet[new, 0], feet[new, 1])
+            s[S["x_start_S"]] = x
+            s[S["L_prev"]] = s[S["L_des"]] if g.mode == "paper" else -x
+            s[S["steps"]] += 1
+            s[S["t_touchdown"]] = context.get_time()
+            s[S["swing_x0_S"]] = feet[stance, 0] - feet[new, 0]
+            s[S["swing_y0_S"]] = feet[stance, 1] - feet[new, 1]
+        x_start = s[S["x_start_S"]]
+        ph = (x - x_start) / (g.X - x_start) if g.X > x_start else 1.0
+        e = lip.orbit_energy(x, xd, g.z0, g.g)
+        if switch or ph < g.freeze_phase:
+            t_left = 0.0
+            if g.trigger_min_time > 0.0 and s[S["t_touchdown"]] >= 0.0:
+                t_left = g.trigger_min_time - (context.get_time() - s[S["t_touchdown"]])
+            s[S["X_step"]], s[S["L_des"]] = plan_step(e, x, e_target, g, xd, t_left)
+            s[S["E_plan"]] = e
+        elif ph < g.replan_phase and abs(e - s[S["E_plan"]]) > g.replan_energy:
+            # A disturbance (a push) changed the energy after the freeze: re-plan L_des for the
+            # same trigger.
+            b = 2.0 * g.z0 / g.g * (e - e_target) + X_step * X_step
+            L = g.lo * g.X if b <= 0.0 else min(max(b**0.5, g.lo * g.X), g.hi * g.X)
+            s[S["L_des"]] = L
+            s[S["E_plan"]] = e
+        discrete.set_value(0, s)

@@ -1,0 +1,148 @@
+"""SwingTrajectorySource: task-space targets P_des, Pdot_des, Pddot_des (eqs 20, 27, 28).
+
+Targets are in the stance-foot frame S for the task vector [theta, y_height, x_swing,
+y_swing]; y_height is the hip height (eq 20) or, with ``controller.height_task = "com"``, the
+COM height. The swing targets are functions of the LIP point's horizontal position x in S
+(the hip in the paper), and their time derivatives follow by the chain rule with xdot and the
+LIP's xddot = g x / z0. The slopes dP/dx and d2P/dx2 are output as well, for a controller that
+tracks y = P - P_des(x(q)) (virtual constraints).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.common.value import AbstractValue
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import Context, LeafSystem, ValueProducer
+
+from lipwalk_drake import model, swing
+from lipwalk_drake.gait import Gait, swing_smooth_from
+from lipwalk_drake.systems.planner import NSTATE, S
+
+NTARGETS = 22  # task_targets (20) followed by landing_guard (2)
+
+
+def landing_guard(
+    x_sw: float, xs0: float, xe: float, height: float, start: float
+) -> tuple[float, float]:
+    """Least swing-foot height [m] and its slope d/dx_sw at horizontal position x_sw [m].
+
+    The foot may not come below ``height`` (1 - sigma)/(1 - start) while its own horizontal
+    progress sigma = (x_sw - xs0)/(xe - xs0) is in [start, 1) (``height`` before ``start``),
+    so a foot that lags behind its horizontal target lands only when it gets there, with little
+    horizontal speed, instead of scuffing down short of it. (The source applies it only until
+    the LIP point reaches the trigger: past it the foot must land wherever it is.)
+    """
+    span = xe - xs0
+    if span <= 1e-6:
+        return 0.0, 0.0
+    sigma = (x_sw - xs0) / span
+    if sigma >= 1.0:
+        return 0.0, 0.0
+    if sigma <= start:
+        return height, 0.0
+    k = height / ((1.0 - start) * span)
+    return height * (1.0 - sigma) / (1.0 - start), -k
+
+
+class SwingTrajectorySource(LeafSystem):
+    """Task targets from the plant state and the planner's state.
+
+    Input ports:
+        plant_state (14): plant q, v.
+        planner_state (NSTATE): the planner's state vector.
+    Output ports:
+        task_targets (20): [P_des (4), Pdot_des (4), Pddot_des (4), dP_des/dx (4),
+            d2P_des/dx2 (4)] in S [rad or m, per s, per s^2, per m of x, per m^2 of x], task
+            order [theta, y_height, x_swing, y_swing].
+        landing_guard (2): [dy_sw_des/dx_sw, d2y_sw_des/dx_sw2] [-, 1/m], non-zero only while
+            the landing guard holds the swing foot up: its height target then depends on the
+            swing foot's own horizontal position x_sw.
+    """
+
+    def __init__(self, plant: MultibodyPlant, gait: Gait) -> None:
+        super().__init__()
+        self.set_name("swing_trajectory")
+        self._gait = gait
+        self._plant = plant
+        self._ctx = plant.CreateDefaultContext()
+        self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
+        self._plan_in = self.DeclareVectorInputPort("planner_state", NSTATE)
+        deps = {self._state_in.ticket(), self._plan_in.ticket(), self.time_ticket()}
+        self._cache = self.DeclareCacheEntry(
+            "targets",
+            ValueProducer(allocate=AbstractValue.Make(np.zeros(NTARGETS)).Clone, calc=self._calc),
+            prerequisites_of_calc=deps,
+        )
+        self.DeclareVectorOutputPort(
+            "task_targets",
+            20,
+            lambda c, o: o.SetFromVector(self._cache.Eval(c)[:20]),
+            prerequisites_of_calc=deps,
+        )
+        self.DeclareVectorOutputPort(
+            "landing_guard",
+            2,
+            lambda c, o: o.SetFromVector(self._cache.Eval(c)[20:]),
+            prerequisites_of_calc=deps,
+        )
+
+    def phase_state(self, q: np.ndarray, v: np.ndarray, foot_x: float) -> tuple[float, float]:
+        """(x, xdot) of the phase variable in S: hip (paper) or COM position and velocity."""
+        if self._gait.lip_point == "hip":
+            return q[model.Q_X] - foot_x, v[model.Q_X]
+        plant, ctx = self._plant, self._ctx
+        plant.SetPositions(ctx, q)
+        plant.SetVelocities(ctx, v)
+        c = plant.CalcCenterOfMassPositionInWorld(ctx)
+        cd = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
+        return c[0] - foot_x, cd[0]
+
+    def _calc(self, context: Context, out: AbstractValue) -> None:
+        g = self._gait
+        xs = self._state_in.Eval(context)
+        p = self._plan_in.Eval(context)
+        x, xd = self.phase_state(xs[:7], xs[7:], p[S["foot_x_W"]])
+        xdd = g.g * x / g.z0  # LIP, eq (2)
+        r = np.zeros(NTARGETS)
+        r[1] = g.height_target
+        t_since = context.get_time() - p[S["t_touchdown"]]
+        if p[S["t_touchdown"]] >= 0.0 and t_since < g.weight_transfer:
+            r[2], r[3] = p[S["swing_x0_S"]], p[S["swing_y0_S"]]
+        else:
+            if g.shape == "paper":
+                c = swing.swing_paper(x, p[S["L_prev"]], p[S["L_des"]], g.X, g.clearance)
+            else:
+                slope = g.press_slope
+                if g.press_speed > 0.0:
+                    # Constant landing speed: slope = v_land / xdot at the trigger (eq 3/4).
+                    xt = p[S["X_step"]]
+                    v2 = 2.0 * p[S["E_plan"]] + g.g / g.z0 * xt * xt
+                    slope = g.press_speed / max(v2, 0.09) ** 0.5
+                c = swing_smooth_from(
+                    x,
+                    p[S["x_start_S"]],
+                    p[S["X_step"]],
+                    p[S["L_des"]],
+                    g.clearance,
+                    p[S["swing_x0_S"]],
+                    p[S["swing_y0_S"]],
+                    g.landing_depth,
+                    slope,
+                )
+            xw, xw1, xw2, yw, yw1, yw2 = c
+            r[2], r[3] = xw, yw
+            r[6], r[7] = xw1 * xd, yw1 * xd
+            r[10], r[11] = xw2 * xd * xd + xw1 * xdd, yw2 * xd * xd + yw1 * xdd
+            r[14], r[15] = xw1, yw1
+            r[18], r[19] = xw2, yw2
+            if g.guard_height > 0.0 and g.shape == "smooth" and x < p[S["X_step"]]:
+                st = int(p[S["stance"]])
+                feet = model.foot_points(xs[:7])
+                x_sw = feet[1 - st, 0] - feet[st, 0]
+                xe = p[S["X_step"]] + p[S["L_des"]]
+                yg, kg = landing_guard(x_sw, p[S["swing_x0_S"]], xe, g.guard_height, g.guard_start)
+                if yg > yw:
+                    r[3], r[7], r[11], r[15], r[19] = yg, 0.0, 0.0, 0.0, 0.0
+                    r[20] = kg
+        out.set_value(r)

@@ -1,0 +1,58 @@
+"""add_walking_controller: the paper's three systems (Fig. 1) closed around the plant.
+
+plant_state, foot_forces_W -> lip_planner -> planner_state
+plant_state, planner_state -> swing_trajectory -> task_targets
+plant_state, planner_state, task_targets, foot_forces_W -> task_space_controller
+    -> actuation -> plant
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from pydrake.multibody.plant import MultibodyPlant
+from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
+
+from lipwalk_drake import model
+from lipwalk_drake.gait import resolve
+from lipwalk_drake.systems.controller import TaskSpaceController
+from lipwalk_drake.systems.planner import LipFootPlacementPlanner
+from lipwalk_drake.systems.swing_source import SwingTrajectorySource
+
+
+def initial_positions(scenario) -> np.ndarray:
+    """Plant positions q (7) the scenario starts from (Table 2 unless ``initial.q`` is set)."""
+    if scenario.initial.q:
+        return np.asarray(scenario.initial.q, dtype=float)
+    return model.table2_positions()
+
+
+def add_walking_controller(
+    builder: DiagramBuilder, plant: MultibodyPlant, scenario, foot_forces_port: OutputPort
+) -> dict[str, LeafSystem]:
+    """Add and connect ``lip_planner``, ``swing_trajectory`` and ``task_space_controller``.
+
+    Connects plant.get_state_output_port() to all three, ``foot_forces_port`` (4: right Fx,
+    right Fz, left Fx, left Fz [N], world) to the planner, and the controller's ``actuation``
+    to plant.get_actuation_input_port(). The planner's ``desired_orbit_energy`` input is left
+    unconnected (it then uses ``scenario.planner.e_des``); connect or fix it to change E_des
+    while walking. Returns the systems by name.
+    """
+    gait = resolve(scenario)
+    dt = plant.time_step() if plant.time_step() > 0 else scenario.plant.time_step
+    planner = builder.AddSystem(
+        LipFootPlacementPlanner(plant, gait, initial_positions(scenario), dt)
+    )
+    swing = builder.AddSystem(SwingTrajectorySource(plant, gait))
+    ctrl = builder.AddSystem(TaskSpaceController(plant, gait))
+    state = plant.get_state_output_port()
+    builder.Connect(state, planner.GetInputPort("plant_state"))
+    builder.Connect(foot_forces_port, planner.GetInputPort("foot_forces_W"))
+    builder.Connect(state, swing.GetInputPort("plant_state"))
+    builder.Connect(planner.GetOutputPort("planner_state"), swing.GetInputPort("planner_state"))
+    builder.Connect(state, ctrl.GetInputPort("plant_state"))
+    builder.Connect(foot_forces_port, ctrl.GetInputPort("foot_forces_W"))
+    builder.Connect(planner.GetOutputPort("planner_state"), ctrl.GetInputPort("planner_state"))
+    builder.Connect(swing.GetOutputPort("task_targets"), ctrl.GetInputPort("task_targets"))
+    builder.Connect(swing.GetOutputPort("landing_guard"), ctrl.GetInputPort("landing_guard"))
+    builder.Connect(ctrl.GetOutputPort("actuation"), plant.get_actuation_input_port())
+    return {planner.get_name(): planner, swing.get_name(): swing, ctrl.get_name(): ctrl}

@@ -1,0 +1,121 @@
+"""Comparison study: the energy error, the Markdown table, resuming, and one small study."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from lipwalk_drake.analysis import study
+from lipwalk_drake.analysis.sweep import SerialExecutor
+
+
+def test_steady_energy_error_is_the_rms_over_late_complete_stances():
+    t = np.arange(0.0, 4.0, 0.001)
+    stance = (t // 1.0).astype(np.int8) % 2
+    energy = np.select([t < 1, t < 2, t < 3], [0.9, 0.6, 0.3], 0.0)
+    a = {"t": t, "stance": stance, "planner_energy": energy, "orbit_energy": energy}
+    # complete stances start at 0, 1, 2 (the one from 3 is cut); from t = 1: 0.6 and 0.3
+    assert study.steady_energy_error(a, 0.5, 1.0) == pytest.approx(math.sqrt((0.01 + 0.04) / 2))
+    assert math.isnan(study.steady_energy_error(a, 0.5, 2.5))
+
+
+def _row(**kw):
+    base = dict(
+        scenario="paper_edes05",
+        contact="point",
+        approx="sap",
+        time_step="0.001",
+        mode="completed",
+        duration="8.0",
+        fell="0",
+        fall_time="nan",
+        fall_cause="",
+        steps="20",
+        max_slip="0.005",
+        peak_friction_ratio="0.35",
+        mu="0.4",
+        energy_error="0.02",
+        e_target="0.5",
+        wall_time="5.0",
+    )
+    base.update(kw)
+    return base
+
+
+def _cells(line: str) -> int:
+    return len(line.replace("\\|", "").strip().strip("|").split("|"))
+
+
+def test_markdown_table_rows_line_up():
+    rows = [
+        _row(),
+        _row(
+            mode="paper", fell="1", fall_time="0.12", fall_cause="torso_pitch", energy_error="nan"
+        ),
+    ]
+    md = study.markdown(rows)
+    tables = [[ln for ln in block.splitlines() if ln.startswith("|")] for block in md.split("\n\n")]
+    tables = [t for t in tables if t]
+    assert len(tables) == 2
+    for t in tables:
+        assert len({_cells(ln) for ln in t}) == 1
+    assert "| mode | paper | 1 / 1 |" in md
+    assert "at 0.12 s (torso_pitch)" in md and "| 5.0 |" in md
+
+
+class CountingExecutor(SerialExecutor):
+    def __init__(self):
+        self.n = 0
+
+    def submit(self, fn, /, *args, **kwargs):
+        self.n += 1
+        return super().submit(fn, *args, **kwargs)
+
+
+def test_small_study_runs_once_and_resumes(tmp_path):
+    from lipwalk_drake.scenario import load_scenario
+    from lipwalk_drake.simulate import run
+
+    factors = {
+        "scenario": ["paper_edes05"],
+        "contact": ["point"],
+        "approx": ["sap", "lagged"],
+        "time_step": ["0.002"],
+        "mode": ["completed"],
+    }
+    ex = CountingExecutor()
+    rows = study.run_study(factors, tmp_path, duration=0.4, executor=ex, progress=False)
+    assert ex.n == 2 and [r["approx"] for r in rows] == ["sap", "lagged"]
+    assert all(r["time_step"] == "0.002" for r in rows)
+    # the study's numbers are the direct run's
+    direct = run(
+        load_scenario(
+            "paper_edes05",
+            [
+                "output.meshcat=false",
+                "plant.discrete_contact_approximation=lagged",
+                "plant.time_step=0.002",
+                "duration=0.4",
+            ],
+        ),
+        progress=False,
+    )
+    assert rows[1]["steps"] == str(len(direct.steps))
+    assert rows[1]["fell"] == str(int(direct.fell))
+    md = (tmp_path / "study.md").read_text()
+    assert md.count("| paper_edes05 | point |") == 2
+    ex = CountingExecutor()
+    again = study.run_study(factors, tmp_path, duration=0.4, executor=ex, progress=False)
+    assert ex.n == 0 and again == rows
+
+
+def test_cli_rejects_a_bad_level(capsys, tmp_path):
+    import argparse
+
+    p = argparse.ArgumentParser()
+    study.add_subparser(p.add_subparsers())
+    args = p.parse_args(["study", "--approx", "tamsi", "--out", str(tmp_path), "--workers", "0"])
+    assert args.func(args) == 2
+    assert "discrete_contact_approximation" in capsys.readouterr().err

@@ -1,0 +1,115 @@
+"""System level: whole 8 s runs of the paper scenarios, judged from their logs alone.
+
+The judging code (lipwalk_drake.metrics.judge_walk and the checks below) recomputes energy, slip
+and friction ratio from positions and contact forces; it shares nothing with the controller.
+Known failures are marked ``xfail(strict=True)`` with the measured reason: if one starts to pass,
+the suite says so.
+"""
+
+import numpy as np
+import pytest
+
+from lipwalk_drake import metrics, model
+from lipwalk_drake.scenario import load_scenario
+from lipwalk_drake.simulate import run
+
+pytestmark = pytest.mark.slow
+
+BACKWARD = "pushes=[{force_x: -100.0, force_z: 0.0, start: 2.5, duration: 0.1}]"
+HYDRO = "plant.contact_model=hydroelastic"
+CASES = {
+    "edes0": ("paper_edes0", []),
+    "edes05": ("paper_edes05", []),
+    "edes0_backward": ("paper_edes0", [BACKWARD]),
+    "edes05_backward": ("paper_edes05", [BACKWARD]),
+    "edes0_hydro": ("paper_edes0", [HYDRO]),
+    "edes05_hydro": ("paper_edes05", [HYDRO]),
+    "edes0_hydro_backward": ("paper_edes0", [HYDRO, BACKWARD]),
+    "edes05_hydro_backward": ("paper_edes05", [HYDRO, BACKWARD]),
+}
+# Measured on this implementation (see README, "Walking results"): after the forward push at
+# E_des = 0.5 the energy excess cannot be removed by the longest reachable step within the
+# friction cone and the torque limit, and the stance foot slides.
+KNOWN = {}
+
+_cache: dict = {}
+
+
+def _run(case: str):
+    if case not in _cache:
+        name, overrides = CASES[case]
+        scenario = load_scenario(name, [*overrides, "output.meshcat=false"])
+        _cache[case] = run(scenario, progress=False)
+    return _cache[case]
+
+
+def _judge(case: str) -> dict:
+    r = _run(case)
+    s = r.scenario
+    return metrics.judge_walk(r.arrays, s.contact.mu, s.planner.e_des, model.FOOT_RADIUS)
+
+
+def _params(target: str):
+    out = []
+    for case in CASES:
+        reason = KNOWN.get((case, target))
+        marks = [pytest.mark.xfail(strict=True, reason=reason)] if reason else []
+        out.append(pytest.param(case, marks=marks, id=case))
+    return out
+
+
+@pytest.mark.parametrize("case", _params("walk"))
+def test_walks_8_s_without_falling(case):
+    r = _run(case)
+    a = r.arrays
+    assert not r.fell, f"fell at {r.fall_time} s ({r.fall_cause})"
+    assert a["t"][-1] == pytest.approx(8.0)
+    lower_foot = np.minimum(a["foot_left_xy"][:, 1], a["foot_right_xy"][:, 1])
+    assert np.min(a["hip_xy"][:, 1] - lower_foot) >= 0.6
+    assert metrics.judge_walk(a, 0.4, 0.0, model.FOOT_RADIUS)["steps"] >= 10
+    # Every step moves forward: each new stance foot lands ahead of the previous one.
+    xs = [s["stance_foot_x"] for s in r.steps]
+    assert np.all(np.diff(xs) > 0)
+
+
+@pytest.mark.parametrize("case", _params("energy"))
+def test_tracks_orbit_energy_over_the_last_3_s(case):
+    j = _judge(case)
+    assert len(j["energy_steps"]) >= 3
+    assert abs(j["energy_error"]) <= 0.15, j["energy_steps"]
+
+
+@pytest.mark.parametrize("case", _params("friction"))
+def test_stance_foot_stays_inside_the_friction_cone(case):
+    j = _judge(case)
+    assert j["peak_ratio"] <= _run(case).scenario.contact.mu + 1e-9
+
+
+@pytest.mark.parametrize("case", _params("slip"))
+def test_stance_foot_does_not_slide(case):
+    assert _judge(case)["max_slip"] < 0.002
+
+
+@pytest.mark.parametrize("case", _params("torque"))
+def test_torques_within_limits(case):
+    r = _run(case)
+    assert _judge(case)["peak_torque"] <= r.scenario.controller.torque_limit + 1e-9
+
+
+def test_higher_energy_walks_faster():
+    slow = _judge("edes0")["speed"]
+    fast = _judge("edes05")["speed"]
+    assert fast > slow + 0.2, (slow, fast)
+    # The LIP relation: E = v^2/2 at mid-stance, so the faster gait's speed grows with E_des.
+    assert fast > 0.8
+
+
+@pytest.mark.parametrize("name", ["paper_edes0", "paper_edes05"])
+def test_paper_mode_falls_within_a_fifth_of_a_second(name):
+    """Eq (36) taken literally leaves the unactuated torso row unbalanced (README)."""
+    scenario = load_scenario(name, ["controller.mode=paper", "output.meshcat=false"])
+    r = run(scenario, progress=False)
+    assert r.fell
+    assert r.fall_time < 0.2
+    assert r.fall_cause == "torso_pitch"
+    assert np.max(np.abs(r.arrays["tau"])) == pytest.approx(scenario.controller.torque_limit)
