@@ -81,6 +81,17 @@ def scenario_fields_table() -> str:
     return "\n".join(rows) + "\n"
 
 
+BEGIN = "<!-- scenario-fields:begin -->"
+END = "<!-- scenario-fields:end -->"
+
+
+def splice_fields(readme: str, table: str) -> str:
+    """``readme`` with the text between the scenario-fields markers replaced by ``table``."""
+    head, _, tail = readme.partition(BEGIN)
+    _, _, tail = tail.partition(END)
+    return f"{head}{BEGIN}\n{table.strip()}\n{END}{tail}"
+
+
 def main(argv: list[str] | None = None) -> int:
     """Write the README's images into ``--out`` (default docs/)."""
     import matplotlib
@@ -111,7 +122,10 @@ def main(argv: list[str] | None = None) -> int:
         args.out / "replay_still.png", plots.to_png(plots.snapshot_figure(result, t_still), dpi=80)
     )
     written, message = write_diagram(scenario, args.out)
-    write_atomic(args.out / "scenario_fields.md", scenario_fields_table().encode())
+    table = scenario_fields_table()
+    write_atomic(args.out / "scenario_fields.md", table.encode())
+    readme = DOCS.parent / "README.md"
+    write_atomic(readme, splice_fields(readme.read_text(), table).encode())
     files = ["orbit_energy.png", "replay_still.png", "scenario_fields.md"]
     for path in [*(args.out / f for f in files), *written.values()]:
         print(f"  {path}")

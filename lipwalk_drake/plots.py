@@ -140,7 +140,9 @@ def friction_figure(runs: Sequence[Run], labels: Sequence[str] | None = None) ->
 
     Top: Fx [N] (solid) and the friction bounds +-mu Fz [N] (dashed, mu from the scenario's
     contact). Bottom: the required friction coefficient |Fx|/Fz (eq 7) while the foot is loaded
-    (Fz > 20 N) and mu (dashed). Contact is consistent while the solid lines stay inside.
+    (Fz > 20 N) and mu (dashed); samples within 30 ms of a touchdown (which the contact
+    consistency target leaves out) are drawn faint. Contact is consistent while the solid lines
+    stay inside; |Fx|/Fz at mu means the foot slides.
     """
     from lipwalk_drake import metrics
     from lipwalk_drake.analysis.compare import FZ_LOADED
@@ -157,7 +159,18 @@ def friction_figure(runs: Sequence[Run], labels: Sequence[str] | None = None) ->
         cb = LIMIT_COLOR if len(runs) == 1 else c
         ax_f.plot(t, mu * f[:, 1], color=cb, ls="--", lw=0.8, label=f"{lab}: ±μ·Fz")
         ax_f.plot(t, -mu * f[:, 1], color=cb, ls="--", lw=0.8)
-        ax_r.plot(t, metrics.friction_ratio(f, FZ_LOADED), color=c, lw=1.0, label=lab)
+        judged = metrics.consistency_ratio(r.arrays, fz_min=FZ_LOADED)
+        raw = metrics.friction_ratio(f, FZ_LOADED)
+        raw[np.isfinite(judged)] = np.nan
+        ax_r.plot(t, judged, color=c, lw=1.0, label=lab)
+        ax_r.plot(
+            t,
+            raw,
+            color=c,
+            lw=0.6,
+            alpha=0.3,
+            label=f"{lab}: within 30 ms of a touchdown" if len(runs) == 1 else None,
+        )
         if mu not in mus:
             mus.add(mu)
             ax_r.axhline(mu, color=LIMIT_COLOR, ls="--", lw=1.2, label=f"μ = {mu:g}")

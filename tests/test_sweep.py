@@ -69,11 +69,15 @@ def _fake_arrays():
     left = np.column_stack([np.full(n, 90.0), np.full(n, 300.0)])
     left[(t >= 0.5) & (t < 0.52), 0] = 105.0
     foot_x = np.where(t < 0.5, 0.003 * t / 0.5, 0.4)
+    xy = np.column_stack([foot_x, np.full(n, 0.01)])
     return {
         "t": t,
+        "q": np.zeros((n, 7)),  # shanks upright: no rolling, so all foot travel is sliding
         "stance": stance,
         "force_right": right,
         "force_left": left,
+        "foot_right_xy": xy,
+        "foot_left_xy": xy,
         "stance_foot_x": foot_x,
         "planner_energy": np.where(t < 0.5, 0.2, 0.4),
         "orbit_energy": np.full(n, np.nan),

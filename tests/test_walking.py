@@ -30,7 +30,13 @@ CASES = {
 # Measured on this implementation (see README, "Walking results"): after the forward push at
 # E_des = 0.5 the energy excess cannot be removed by the longest reachable step within the
 # friction cone and the torque limit, and the stance foot slides.
-KNOWN = {}
+KNOWN = {
+    ("edes05", "slip"): "after the forward push the stance foot slides 4.4 mm (at 2.69-3.29 s)",
+    ("edes05", "friction"): "|Fx|/Fz reaches mu = 0.40 (sliding) on the stances after the push",
+    ("edes05_hydro", "walk"): "falls at 3.72 s (hip too low) after the forward push",
+    ("edes05_hydro", "slip"): "the stance foot slides 73 mm as it falls",
+    ("edes05_hydro", "friction"): "|Fx|/Fz reaches mu = 0.40 (sliding) before the fall",
+}
 
 _cache: dict = {}
 
@@ -81,8 +87,10 @@ def test_tracks_orbit_energy_over_the_last_3_s(case):
 
 @pytest.mark.parametrize("case", _params("friction"))
 def test_stance_foot_stays_inside_the_friction_cone(case):
+    """Strictly inside: with exact Coulomb friction (sap) |Fx|/Fz can never exceed mu, it sits
+    at mu while the foot slides, so the margin of 0.5 % tells sticking from sliding."""
     j = _judge(case)
-    assert j["peak_ratio"] <= _run(case).scenario.contact.mu + 1e-9
+    assert j["peak_ratio"] < 0.995 * _run(case).scenario.contact.mu
 
 
 @pytest.mark.parametrize("case", _params("slip"))
