@@ -4,9 +4,10 @@ Runs ``diagrams/paper_edes05.yaml`` (the paper's E_des = 0.5 J/kg experiment, 8 
 and writes into ``docs/``:
 
 * ``orbit_energy.png`` -- the hip's orbit energy against E_des (paper Fig. 6);
-* ``replay_still.png`` -- a still of the annotated replay during the push (drawn from the log
-  by :func:`lipwalk_drake.plots.snapshot_figure`: links, ground forces, friction cone, planned
-  foothold, push arrow);
+* ``replay_still.png`` -- a still of the annotated replay during the push: a screenshot of
+  replay.html in headless Chromium where ``chromium`` is installed (``apt-get install
+  chromium``), else drawn from the log by :func:`lipwalk_drake.plots.snapshot_figure` (links,
+  ground forces, friction cone, planned foothold, push arrow);
 * ``diagram.dot`` -- the system diagram as Graphviz text (and ``diagram.svg`` where ``dot``
   is installed);
 * ``scenario_fields.md`` -- every scenario field with its type, default and the reason given
@@ -81,6 +82,54 @@ def scenario_fields_table() -> str:
     return "\n".join(rows) + "\n"
 
 
+def meshcat_still(path: Path, t_still: float) -> bool:
+    """Screenshot the annotated Meshcat replay of ``paper_edes05`` at ``t_still`` [s] with
+    headless Chromium (software WebGL), the camera beside the robot. False without Chromium."""
+    import shutil
+    import subprocess
+    import tempfile
+
+    import numpy as np
+
+    from lipwalk_drake.scenario import load_scenario
+    from lipwalk_drake.simulate import run
+
+    chromium = shutil.which("chromium") or shutil.which("chromium-browser")
+    if chromium is None:
+        return False
+    result = run(load_scenario("paper_edes05", [f"duration={t_still + 0.05}"]), progress=False)
+    x = float(result.arrays["hip_xy"][-1, 0])
+    meshcat = result.built.meshcat
+    meshcat.SetCameraPose(np.array([x, -1.9, 0.6]), np.array([x, 0.0, 0.45]))
+    with tempfile.TemporaryDirectory() as tmp:
+        html = Path(tmp) / "replay.html"
+        html.write_text(meshcat.StaticHtml())
+        shot = Path(tmp) / "still.png"
+        # The recording autoplays from t = 0; Chromium's virtual time stops it at t_still.
+        cmd = [
+            chromium,
+            "--headless",
+            "--no-sandbox",
+            "--use-angle=swiftshader",
+            "--enable-unsafe-swiftshader",
+            "--disable-quic",
+            "--no-first-run",
+            "--disable-background-networking",
+            "--disable-component-update",
+            "--disable-sync",
+            f"--user-data-dir={tmp}/profile",
+            "--window-size=800,520",
+            f"--virtual-time-budget={int(1000 * t_still)}",
+            f"--screenshot={shot}",
+            html.as_uri(),
+        ]
+        subprocess.run(cmd, capture_output=True, timeout=300, check=False)
+        if not shot.is_file():
+            return False
+        path.write_bytes(shot.read_bytes())
+    return True
+
+
 BEGIN = "<!-- scenario-fields:begin -->"
 END = "<!-- scenario-fields:end -->"
 
@@ -118,9 +167,16 @@ def main(argv: list[str] | None = None) -> int:
         args.out / "orbit_energy.png", plots.to_png(plots.orbit_energy_figure([result]), dpi=80)
     )
     t_still = min(args.still_time, float(result.arrays["t"][-1]))
-    write_atomic(
-        args.out / "replay_still.png", plots.to_png(plots.snapshot_figure(result, t_still), dpi=80)
-    )
+    if not meshcat_still(args.out / "replay_still.png", t_still):
+        print(
+            "make_docs: no chromium on PATH (apt-get install chromium), so replay_still.png is "
+            "drawn from the log instead of screenshotted from replay.html",
+            file=sys.stderr,
+        )
+        write_atomic(
+            args.out / "replay_still.png",
+            plots.to_png(plots.snapshot_figure(result, t_still), dpi=80),
+        )
     written, message = write_diagram(scenario, args.out)
     table = scenario_fields_table()
     write_atomic(args.out / "scenario_fields.md", table.encode())

@@ -1,0 +1,85 @@
+"""Cost per call [us] of each LeafSystem of the default closed loop (used by bench.py).
+
+Each system gets a context of its own whose inputs are fixed to the values they had at t = 3 s
+of a real walk. One call = re-fixing one input (which invalidates the system's caches) and
+evaluating every output port and, for systems with a periodic discrete update, that update.
+The cost of re-fixing alone is measured the same way and subtracted.
+"""
+
+from __future__ import annotations
+
+import time
+
+from pydrake.common.value import AbstractValue
+from pydrake.systems.framework import PortDataType
+
+from lipwalk_drake.diagram import build_diagram, make_simulator
+from lipwalk_drake.scenario import load_scenario
+
+SYSTEMS = ("lip_planner", "swing_trajectory", "task_space_controller", "foot_contact")
+
+
+def _fixed_context(system, root_context):
+    sub = system.GetMyContextFromRoot(root_context)
+    ctx = system.CreateDefaultContext()
+    ctx.SetTimeStateAndParametersFrom(sub)
+    values = []
+    for i in range(system.num_input_ports()):
+        port = system.get_input_port(i)
+        if not port.HasValue(sub):
+            values.append(None)
+            continue
+        if port.get_data_type() == PortDataType.kVectorValued:
+            value = port.Eval(sub).copy()
+        else:
+            value = AbstractValue.Make(port.EvalAbstract(sub).get_value())
+        port.FixValue(ctx, value)
+        values.append(value)
+    return ctx, values
+
+
+def _time(fn, n: int) -> float:
+    fn()
+    t0 = time.perf_counter()
+    for _ in range(n):
+        fn()
+    return (time.perf_counter() - t0) / n * 1e6
+
+
+def _cost(system, root_context, n: int) -> float:
+    """Microseconds per call of ``system`` with inputs fixed as in ``root_context``."""
+    ctx, values = _fixed_context(system, root_context)
+    k = next(i for i, v in enumerate(values) if v is not None)
+    port, value = system.get_input_port(k), values[k]
+    outputs = [system.get_output_port(i) for i in range(system.num_output_ports())]
+    has_update = system.num_discrete_state_groups() > 0
+
+    def refix():
+        port.FixValue(ctx, value)
+
+    def call():
+        port.FixValue(ctx, value)
+        for o in outputs:
+            if o.get_data_type() == PortDataType.kVectorValued:
+                o.Eval(ctx)
+            else:
+                o.EvalAbstract(ctx)
+        if has_update:
+            system.EvalUniquePeriodicDiscreteUpdate(ctx)
+
+    return _time(call, n) - _time(refix, n)
+
+
+def system_costs(n: int = 2000) -> dict[str, float]:
+    """Microseconds per call of each system in SYSTEMS (n calls each, after one warm-up)."""
+    scenario = load_scenario("paper_edes05", ["output.meshcat=false"])
+    built = build_diagram(scenario)
+    simulator = make_simulator(built)
+    simulator.AdvanceTo(3.0)
+    root = simulator.get_context()
+    return {name: _cost(built.systems[name], root, n) for name in SYSTEMS}
+
+
+if __name__ == "__main__":
+    for name, us in system_costs().items():
+        print(f"{name:<28} {us:8.1f} us/call")
