@@ -22,6 +22,7 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
+from benchmarks.system_costs import system_costs  # noqa: E402
 from lipwalk_drake.scenario import load_scenario  # noqa: E402
 from lipwalk_drake.simulate import run  # noqa: E402
 
@@ -81,13 +82,8 @@ def main() -> int:
     fell = sim_closed.fell if sim_closed is not None else None
     print(f"closed loop walked without falling: {not fell}")
 
-    try:
-        from benchmarks.system_costs import system_costs  # per-LeafSystem costs
-
-        for name, us in system_costs().items():
-            print(f"{'cost per call: ' + name:<44} {us:>9.1f} us")
-    except ImportError:
-        pass
+    for name, us in system_costs().items():
+        print(f"{'cost per call: ' + name:<44} {us:>9.1f} us")
 
     peak_mb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024.0
     print(f"{'peak memory (RSS, this process)':<44} {peak_mb:>9.0f} MB")
