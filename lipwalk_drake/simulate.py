@@ -90,7 +90,8 @@ class _Progress:
 
 
 def _fall_check(q: np.ndarray, v: np.ndarray, scenario: Scenario) -> str | None:
-    if not (np.all(np.isfinite(q)) and np.all(np.isfinite(v))):
+    # One scalar test: a NaN or inf anywhere makes the sum non-finite (inf - inf is NaN).
+    if not math.isfinite(float(q.sum()) + float(v.sum())):
         return "non_finite_state"
     feet = model.foot_points(q)
     if q[model.Q_Z] - min(feet[0, 1], feet[1, 1]) < scenario.fall.min_hip_height:

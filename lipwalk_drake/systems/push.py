@@ -56,6 +56,9 @@ class TorsoPushSource(LeafSystem):
 
     def _calc_spatial(self, context: Context, output: AbstractValue) -> None:
         fx, fz = self.force_at(context.get_time())
+        if fx == 0.0 and fz == 0.0:
+            output.set_value([])  # no push now: nothing to apply (the common, cheap case)
+            return
         push = ExternallyAppliedSpatialForce()
         push.body_index = self._body_index
         push.p_BoBq_B = np.array([0.0, 0.0, TORSO_COM])
