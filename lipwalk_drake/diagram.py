@@ -243,7 +243,9 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> BuiltDi
     log("push", push.GetOutputPort("push_force_W"))
     planner = systems.get("lip_planner")
     if planner is not None:
-        for name in ("stance_leg", "stance_foot_x", "step_lengths", "orbit_energy"):
+        # The whole planner state (a C++ state port: no Python call per sample) gives the stance
+        # leg and the step lengths; the orbit energy is computed.
+        for name in ("planner_state", "orbit_energy"):
             log(name, planner.GetOutputPort(name))
 
     visualizer = None

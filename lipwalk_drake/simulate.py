@@ -17,6 +17,7 @@ from pydrake.systems.framework import EventStatus
 from lipwalk_drake import lip, model
 from lipwalk_drake.diagram import BuiltDiagram, build_diagram, make_simulator
 from lipwalk_drake.scenario import Scenario
+from lipwalk_drake.systems.planner import NSTATE, S
 
 __all__ = ["Run", "run", "FALL_CAUSES"]
 
@@ -188,7 +189,8 @@ def collect_arrays(built: BuiltDiagram, root_context) -> dict[str, np.ndarray]:
     feet = np.array([model.foot_points(qi) for qi in q]).reshape(n, 2, 2)
     com = np.array([model.com_position(qi) for qi in q]).reshape(n, 2)
     forces = data("foot_forces", 4)
-    stance_raw = data("stance_leg", 1)[:, 0]
+    plan = data("planner_state", NSTATE)
+    stance_raw = plan[:, S["stance"]]
     stance = np.where(np.isnan(stance_raw), model.RIGHT, stance_raw).astype(np.int8)
     stance_foot_x = feet[np.arange(n), stance, 0]
     height = built.scenario.planner.height
@@ -212,7 +214,7 @@ def collect_arrays(built: BuiltDiagram, root_context) -> dict[str, np.ndarray]:
         "push": data("push", 2),
         "stance": stance,
         "stance_foot_x": stance_foot_x,
-        "step_lengths": data("step_lengths", 2),
+        "step_lengths": plan[:, [S["L_prev"], S["L_des"]]],
         "orbit_energy": energy,
         "planner_energy": data("orbit_energy", 1)[:, 0],
         "_other_contacts": data("other_contacts", 1)[:, 0],

@@ -54,7 +54,7 @@ def null_vector(J: np.ndarray) -> np.ndarray:
     return _SIGNS * np.linalg.det(J[:, _MINORS].transpose(1, 0, 2))
 
 
-def _beta_limit(g0: np.ndarray, g1: np.ndarray) -> float:
+def _beta_limit(g0, g1) -> float:
     """Largest beta in [0, 1] with g0 + beta g1 <= 0 for every row that holds at beta = 0."""
     beta = 1.0
     for a, b in zip(g0, g1, strict=True):
@@ -147,7 +147,7 @@ class TaskSpaceController(LeafSystem):
                 Jx, Jdvx = t.T[model.Q_X], t.Tdv[model.Q_X]
             d1, d2 = tgt[12:16], tgt[16:20]
             xd = Jx @ qd
-            J = J - np.outer(d1, Jx)
+            J = J - d1[:, None] * Jx  # np.outer(d1, Jx)
             guard = self._guard_in.Eval(context) if self._guard_in.HasValue(context) else (0.0, 0.0)
             if guard[0] != 0.0:  # landing guard: the y_sw target depends on x_sw(q)
                 xsd = t.J[2] @ qd
@@ -225,26 +225,31 @@ class TaskSpaceController(LeafSystem):
         """Largest beta in [0, 1] within the torque limit and the friction margin."""
         g = self._g
         beta = 1.0
+        # Scalar rows as Python floats (the same IEEE operations as on the arrays, faster).
         if g.torque_scaling:
+            lim = self._lim
+            ta4, tb4 = ta[:4].tolist(), tb[:4].tolist()
             beta = min(
                 beta,
                 _beta_limit(
-                    np.concatenate((ta[:4] - self._lim, -ta[:4] - self._lim)),
-                    np.concatenate((tb[:4], -tb[:4])),
+                    [a - lim for a in ta4] + [-a - lim for a in ta4],
+                    tb4 + [-b for b in tb4],
                 ),
             )
         if g.friction_limit > 0.0:
             mu = g.friction_limit
             # The rigid pinned model cannot foresee the contact's own vertical oscillation
             # after touchdown, so the measured normal force also bounds the cone.
-            fz_a, fz_b = la[1], lb[1]
-            if fz_meas < la[1]:
+            la0, la1 = la[0:2].tolist()
+            lb0, lb1 = lb[0:2].tolist()
+            fz_a, fz_b = la1, lb1
+            if fz_meas < la1:
                 fz_a, fz_b = fz_meas, 0.0
             beta = min(
                 beta,
                 _beta_limit(
-                    np.array([la[0] - mu * fz_a, -la[0] - mu * fz_a]),
-                    np.array([lb[0] - mu * fz_b, -lb[0] - mu * fz_b]),
+                    (la0 - mu * fz_a, -la0 - mu * fz_a),
+                    (lb0 - mu * fz_b, -lb0 - mu * fz_b),
                 ),
             )
         return beta
@@ -273,7 +278,7 @@ class TaskSpaceController(LeafSystem):
 
     def _calc(self, context: Context, out: BasicVector) -> None:
         tau = self._torques(context)
-        u = np.clip(tau[PAPER_TO_ACTUATOR], -self._lim, self._lim)
+        u = np.minimum(np.maximum(tau[PAPER_TO_ACTUATOR], -self._lim), self._lim)  # np.clip
         out.SetFromVector(u)
 
     def _calc_diag(self, context: Context, out: BasicVector) -> None:

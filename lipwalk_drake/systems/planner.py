@@ -134,12 +134,8 @@ class LipFootPlacementPlanner(LeafSystem):
         self.DeclareVectorOutputPort(
             "step_lengths", 2, self._calc_steps, prerequisites_of_calc=xd_ticket
         )
-        self.DeclareVectorOutputPort(
-            "planner_state",
-            NSTATE,
-            lambda c, o: o.SetFromVector(c.get_discrete_state(0).value()),
-            prerequisites_of_calc=xd_ticket,
-        )
+        # The discrete state itself, copied out by Drake (no Python callback).
+        self.DeclareStateOutputPort("planner_state", self._xd)
         self.DeclareVectorOutputPort(
             "orbit_energy",
             1,
