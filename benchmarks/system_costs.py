@@ -51,7 +51,13 @@ def _cost(system, root_context, n: int) -> float:
     ctx, values = _fixed_context(system, root_context)
     k = next(i for i, v in enumerate(values) if v is not None)
     port, value = system.get_input_port(k), values[k]
-    outputs = [system.get_output_port(i) for i in range(system.num_output_ports())]
+    # Every output the loop or the logs read; the controller's diagnostics port is for plots
+    # and replays only (evaluating it would count the torque computation twice).
+    outputs = [
+        system.get_output_port(i)
+        for i in range(system.num_output_ports())
+        if system.get_output_port(i).get_name() != "diagnostics"
+    ]
     has_update = system.num_discrete_state_groups() > 0
 
     def refix():
