@@ -9,7 +9,12 @@ import argparse
 import sys
 from pathlib import Path
 
-from lipwalk_drake.scenario import DEFAULT_SCENARIO, ScenarioError, load_scenario
+from lipwalk_drake.scenario import (
+    DEFAULT_SCENARIO,
+    ScenarioError,
+    add_override_argument,
+    load_scenario,
+)
 
 
 def _parser() -> argparse.ArgumentParser:
@@ -26,14 +31,7 @@ def _parser() -> argparse.ArgumentParser:
     r.add_argument(
         "--out", type=Path, default=None, help="output folder (default out/<scenario name>)"
     )
-    r.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario field, e.g. --set planner.e_des=0.3 (repeatable)",
-    )
+    add_override_argument(r)
     r.add_argument("--no-replay", action="store_true", help="skip the Meshcat recording")
     r.add_argument("--no-figures", action="store_true", help="skip DIR/figures/")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -55,13 +53,8 @@ def _parser() -> argparse.ArgumentParser:
     c.add_argument(
         "--out", type=Path, default=None, help="output folder (default out/compare_<names>)"
     )
-    c.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override applied to every scenario, e.g. --set duration=4 (repeatable)",
+    add_override_argument(
+        c, help="override applied to every scenario, e.g. --set duration=4 (repeatable)"
     )
     c.add_argument(
         "--variant",
@@ -87,7 +80,7 @@ def _parser() -> argparse.ArgumentParser:
     d.add_argument(
         "--out", type=Path, default=None, help="output folder (default out/<scenario name>)"
     )
-    d.add_argument("--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE")
+    add_override_argument(d)
     d.add_argument(
         "--max-depth",
         type=int,

@@ -27,6 +27,7 @@ __all__ = [
     "Scenario",
     "ScenarioError",
     "SwingConfig",
+    "add_override_argument",
     "apply_overrides",
     "dump_scenario",
     "load_scenario",
@@ -241,6 +242,16 @@ def apply_overrides(scenario: Scenario, overrides: list[str]) -> Scenario:
         except Exception as err:
             raise ScenarioError(f"override {key}={value}: {err}") from None
     return scenario
+
+
+def add_override_argument(
+    parser, help: str = "override a scenario field, e.g. --set planner.e_des=0.3 (repeatable)"
+) -> None:
+    """Give an argparse parser the repeatable ``--set dotted.key=value`` option (dest
+    ``overrides``), whose values :func:`apply_overrides` takes."""
+    parser.add_argument(
+        "--set", dest="overrides", action="append", default=[], metavar="KEY=VALUE", help=help
+    )
 
 
 def _dump_plain(data: object) -> str:

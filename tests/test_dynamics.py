@@ -28,6 +28,19 @@ def dyn(plant) -> PinnedStanceDynamics:
     return PinnedStanceDynamics(plant)
 
 
+def _foot_jacobian(plant, ctx, stance: int) -> np.ndarray:
+    """(3, 7) world translational Jacobian of the stance foot point (shank tip) w.r.t. v."""
+    foot = plant.GetBodyByName(model.SHANK_BODIES[stance]).body_frame()
+    return plant.CalcJacobianTranslationalVelocity(
+        ctx,
+        JacobianWrtVariable.kV,
+        foot,
+        np.array([[0.0], [0.0], [-0.4]]),
+        plant.world_frame(),
+        plant.world_frame(),
+    )
+
+
 def _random_state(rng: np.random.Generator, stance: int, dyn: PinnedStanceDynamics):
     q_e = np.array([0.7, -0.35, -0.48, 0.95, 0.0]) + rng.uniform(-0.3, 0.3, 5)
     qd_e = rng.uniform(-2.0, 2.0, 5)
@@ -50,15 +63,7 @@ def test_kinetic_energy_and_task_match_floating_plant(plant, dyn, stance):
         # The constrained velocity keeps the stance foot still.
         plant.SetPositions(ctx, q)
         plant.SetVelocities(ctx, v)
-        foot = plant.GetBodyByName(model.SHANK_BODIES[stance]).body_frame()
-        J = plant.CalcJacobianTranslationalVelocity(
-            ctx,
-            JacobianWrtVariable.kV,
-            foot,
-            np.array([[0.0], [0.0], [-0.4]]),
-            plant.world_frame(),
-            plant.world_frame(),
-        )
+        J = _foot_jacobian(plant, ctx, stance)
         assert np.allclose(J @ v, 0.0, atol=1e-12)
         ke_float = plant.CalcKineticEnergy(ctx)
         t = dyn.compute(q, v, stance)
@@ -147,15 +152,7 @@ def test_pinned_dynamics_match_floating_plant_with_constraint(plant, dyn):
     vdot = t.T @ qdd + t.Tdv
     lhs = t.M_full @ vdot + t.Cv_full - t.tau_g_full
     ctx = dyn.context
-    foot = plant.GetBodyByName(model.SHANK_BODIES[stance]).body_frame()
-    J_st = plant.CalcJacobianTranslationalVelocity(
-        ctx,
-        JacobianWrtVariable.kV,
-        foot,
-        np.array([[0.0], [0.0], [-0.4]]),
-        plant.world_frame(),
-        plant.world_frame(),
-    )[0::2]
+    J_st = _foot_jacobian(plant, ctx, stance)[0::2]
     B = plant.MakeActuationMatrix()
     tau_act = tau_paper[[1, 0, 2, 3]]
     assert np.allclose(lhs, B @ tau_act + J_st.T @ lam, atol=1e-8)

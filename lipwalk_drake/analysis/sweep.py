@@ -874,6 +874,8 @@ def plot_sweep(rows: Sequence[dict], refs: dict, out_prefix: str | Path) -> list
 
 def add_executor_arguments(p: argparse.ArgumentParser) -> None:
     """``--workers`` and ``--scheduler`` (shared by sweep, limit-cycle and study)."""
+    from lipwalk_drake.scenario import add_override_argument
+
     p.add_argument(
         "--workers",
         type=int,
@@ -886,14 +888,7 @@ def add_executor_arguments(p: argparse.ArgumentParser) -> None:
         metavar="tcp://HOST:PORT",
         help="run on this Dask distributed scheduler instead of local processes",
     )
-    p.add_argument(
-        "--set",
-        dest="overrides",
-        action="append",
-        default=[],
-        metavar="KEY=VALUE",
-        help="override a scenario field (repeatable)",
-    )
+    add_override_argument(p)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
 
 
