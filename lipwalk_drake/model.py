@@ -26,6 +26,8 @@ from pathlib import Path
 
 import numpy as np
 
+from lipwalk_drake.resources import data_dir
+
 # --- Table 1 ---------------------------------------------------------------------------------
 TORSO_MASS = 18.84  # kg
 TORSO_LENGTH = 0.3  # m
@@ -72,20 +74,22 @@ TABLE2_LEFT_HIP = -0.4789  # theta_2l [rad]
 
 
 def models_dir() -> Path:
-    """The repository's ``models/`` folder (holds ``package.xml`` and ``biped.urdf``).
+    """The ``models/`` folder (holds ``package.xml`` and ``biped.urdf``).
 
-    The environment variable ``LIPWALK_MODELS_DIR`` points elsewhere when set.
+    The checkout's ``models/`` or, in a non-editable install, the copy the wheel carries (see
+    :func:`lipwalk_drake.resources.data_dir`); the environment variable ``LIPWALK_MODELS_DIR``
+    points elsewhere when set.
 
     Raises:
         FileNotFoundError: naming the path looked at, when the folder or a file is missing.
     """
     env = os.environ.get("LIPWALK_MODELS_DIR")
-    d = Path(env) if env else Path(__file__).resolve().parent.parent / "models"
+    d = Path(env) if env else data_dir("models")
     for name in ("package.xml", "biped.urdf"):
         if not (d / name).is_file():
             raise FileNotFoundError(
                 f"model file {d / name} is missing: lipwalk_drake loads the biped from the "
-                "repository's models/ folder (install with `pip install -e .` from a checkout)"
+                "models/ folder (set LIPWALK_MODELS_DIR to a folder with both files)"
             )
     return d
 

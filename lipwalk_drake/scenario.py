@@ -13,6 +13,7 @@ from pathlib import Path
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_data, yaml_load_typed
 
 from lipwalk_drake.control_config import ControllerConfig, PlannerConfig, SwingConfig
+from lipwalk_drake.resources import data_dir
 from lipwalk_drake.systems.schedule import SpeedCommand, validate_speed_commands
 
 __all__ = [
@@ -33,8 +34,7 @@ __all__ = [
     "load_scenario",
 ]
 
-REPO_ROOT = Path(__file__).resolve().parent.parent
-DIAGRAMS_DIR = REPO_ROOT / "diagrams"
+DIAGRAMS_DIR = data_dir("diagrams")
 DEFAULT_SCENARIO = DIAGRAMS_DIR / "paper_edes05.yaml"
 
 
