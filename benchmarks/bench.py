@@ -2,7 +2,10 @@
 
 Measured in one process, interleaved and repeated:
   * the default scenario's closed loop (Python planner, swing source, controller), 8 s;
-  * the same plant from the same state driven by Drake's compiled joint PD (mode "hold"), 8 s;
+  * the same plant from the same state driven by Drake's compiled joint PD, 8 s: the plant and
+    the PD alone (``diagram.build_bare_plant``: no Python system, no logger) -- the reference of
+    the ratio -- and, for information, the same inside this project's diagram (mode "hold": with
+    its Python contact reporter and push source, its 1 kHz loggers and the fall monitor);
   * the cost per call of each LeafSystem of the closed loop [us];
   * peak memory (resident set) of this process;
   * sweep throughput in episodes per minute for 1 and 2 worker processes.
@@ -23,6 +26,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from benchmarks.system_costs import system_costs  # noqa: E402
+from lipwalk_drake.diagram import build_bare_plant  # noqa: E402
 from lipwalk_drake.scenario import load_scenario  # noqa: E402
 from lipwalk_drake.simulate import run  # noqa: E402
 
@@ -31,6 +35,13 @@ def _wall(scenario_name: str, overrides: list[str]) -> float:
     scenario = load_scenario(scenario_name, overrides)
     result = run(scenario, progress=False)
     return result.wall_time, result
+
+
+def _bare(scenario_name: str, overrides: list[str], duration: float) -> float:
+    simulator, _ = build_bare_plant(load_scenario(scenario_name, overrides))
+    t0 = time.perf_counter()
+    simulator.AdvanceTo(duration)
+    return time.perf_counter() - t0
 
 
 def _episode(args: tuple[str, list[str]]) -> bool:
@@ -58,13 +69,14 @@ def main() -> int:
     args = p.parse_args()
 
     common = [f"duration={args.duration}", "output.meshcat=false", "fall.stop_on_fall=false"]
-    closed, bare = [], []
+    closed, bare, hold = [], [], []
     sim_closed = None
     for _ in range(args.repeats):
         w, sim_closed = _wall("paper_edes05", common)
         closed.append(w)
+        bare.append(_bare("paper_edes05", [*common, "controller.mode=hold"], args.duration))
         w, _ = _wall("paper_edes05", [*common, "controller.mode=hold", "pushes=[]"])
-        bare.append(w)
+        hold.append(w)
     ratios = [c / b for c, b in zip(closed, bare)]
 
     def row(name, values, unit):
@@ -76,8 +88,11 @@ def main() -> int:
     print(f"{'measure':<44} {'median':>9} {'min':>9} {'max':>9}")
     row(f"closed loop, {args.duration:g} s simulated", closed, "s wall")
     row(f"bare plant + compiled PD, {args.duration:g} s", bare, "s wall")
+    row(f"same in this diagram (loggers, reporter), {args.duration:g} s", hold, "s wall")
     row("closed loop per simulated second", [c / args.duration for c in closed], "s/s")
     row("bare plant per simulated second", [b / args.duration for b in bare], "s/s")
+    row("same in this diagram per simulated second", [h / args.duration for h in hold], "s/s")
+    row("ratio closed / same in this diagram", [c / h for c, h in zip(closed, hold)], "")
     row("ratio closed / bare", ratios, "")
     fell = sim_closed.fell if sim_closed is not None else None
     print(f"closed loop walked without falling: {not fell}")

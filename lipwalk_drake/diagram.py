@@ -188,6 +188,30 @@ def _add_hold_controller(builder: DiagramBuilder, plant: MultibodyPlant, scenari
     return {"joint_pd_standin": pid}, pid.get_output_port_control()
 
 
+def build_bare_plant(scenario: Scenario) -> tuple[Simulator, MultibodyPlant]:
+    """The speed reference of ``make bench``: the scenario's plant alone, driven by Drake's
+    compiled joint PD (as mode "hold"), with no Python system, no logger and no visualizer.
+
+    Returns a Simulator initialised at the scenario's initial state, and the plant.
+    """
+    builder = DiagramBuilder()
+    plant, scene_graph = AddMultibodyPlant(_plant_config(scenario), builder)
+    add_biped(plant)
+    _set_foot_contact(plant, scene_graph, scenario)
+    _add_ground(plant, scenario)
+    plant.Finalize()
+    _add_hold_controller(builder, plant, scenario)
+    diagram = builder.Build()
+    diagram.set_name(f"bare_plant_{scenario.name}")
+    simulator = Simulator(diagram)
+    plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
+    q0, v0 = initial_state(scenario)
+    plant.SetPositions(plant_context, q0)
+    plant.SetVelocities(plant_context, v0)
+    simulator.Initialize()
+    return simulator, plant
+
+
 def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> BuiltDiagram:
     """Build the diagram of ``scenario``.
 

@@ -5,7 +5,7 @@ import pytest
 from conftest import DIAGRAMS
 
 from lipwalk_drake import model
-from lipwalk_drake.diagram import build_diagram, make_simulator
+from lipwalk_drake.diagram import build_bare_plant, build_diagram, make_simulator
 from lipwalk_drake.scenario import Push, Scenario, load_scenario
 from lipwalk_drake.simulate import run
 
@@ -97,3 +97,23 @@ def test_simulator_starts_at_table2():
     simulator = make_simulator(built)
     q = built.plant.GetPositions(built.plant.GetMyContextFromRoot(simulator.get_context()))
     assert np.array_equal(q, model.table2_positions())
+
+
+def test_bare_plant_reference_is_the_same_physics_without_python():
+    """make bench's speed reference: only compiled Drake systems, and the plant moves exactly as
+    it does inside the project's diagram under the same compiled PD (mode "hold", no push)."""
+    s = load_scenario("paper_edes05", ["controller.mode=hold", "pushes=[]", "output.meshcat=false"])
+    simulator, plant = build_bare_plant(s)
+    systems = simulator.get_system().GetSystems()
+    assert all(type(x).__module__.startswith("pydrake") for x in systems), [
+        type(x).__module__ for x in systems
+    ]
+    simulator.AdvanceTo(0.3)
+    x_bare = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(simulator.get_context()))
+    built = build_diagram(s)
+    sim2 = make_simulator(built)
+    sim2.AdvanceTo(0.3)
+    x_full = built.plant.GetPositionsAndVelocities(
+        built.plant.GetMyContextFromRoot(sim2.get_context())
+    )
+    np.testing.assert_allclose(x_bare, x_full, rtol=0.0, atol=1e-12)
