@@ -146,6 +146,28 @@ class SwingConfig:
     # stance foot several cm after pushes). 1 cm over the last 20 % of the swing.
     guard_height: float = 0.01
     guard_start: float = 0.8
+    # Keep the landing guard on after the LIP point has passed the trigger, until the foot
+    # arrives [False: past the trigger the foot descends wherever it is]. A foot held back by
+    # the friction scaling otherwise scuffs down short of its foothold and is dragged along the
+    # ground until its normal force counts as a touchdown.
+    guard_past_trigger: bool = False
+    # Re-time the swing against the foot's actual progress [False: the swing curve's phase is
+    # the LIP point's s]. True: the planner integrates its own swing phase sigma at the rate
+    # kappa * ds/dt, kappa = 1 - (lag - retime_lag) / retime_span clamped to [0, 1], lag the
+    # swing foot's horizontal shortfall behind the curve at sigma [m]; the targets (both rows)
+    # follow sigma, and a touchdown is accepted once sigma (not s) is past
+    # touchdown_min_ratio X. A foot held back by the friction scaling is then not asked to
+    # catch up (after the forward push at E_des = 0.5 it lagged 18 cm and its catch-up at
+    # 3 m/s loaded the stance foot past the friction cone and the torque limit).
+    retime: bool = False
+    # Start the swing curve where the LIP point is when the weight transfer ends [False: from
+    # the stance's start x_start, so at the end of the transfer the target jumps ahead of the
+    # held foot by b(s) of the whole swing, with its velocity, in one tick: after the forward
+    # push that step in the torque (24 -> 150 N m) met the post-impact dip of the normal force
+    # (640 -> 123 N) and the new stance foot slid].
+    start_after_transfer: bool = False
+    retime_lag: float = 0.02
+    retime_span: float = 0.04
 
 
 @dc.dataclass
@@ -179,6 +201,12 @@ class ControllerConfig:
     # the predicted stance-foot |Fx| would pass friction_margin * mu * Fz [0: off]. 0.92 (0.37
     # at mu = 0.4): a margin under mu for model error and the contact's compliance.
     friction_margin: float = 0.92
+    # Bound the friction cone of the swing scaling also by the measured normal force
+    # extrapolated this far ahead along its last change [s] [0: the last measured value]. The
+    # measurement is a tick old and the rigid pinned model cannot foresee the contact's own
+    # rebound after a landing (after the forward push at E_des = 0.5 the normal force fell 15
+    # N/ms, 640 -> 123 N, as the swing began, and the new stance foot slid at |Fx|/Fz = mu).
+    normal_force_lookahead: float = 0.0
     # Likewise scale the swing part down whenever a predicted torque would pass torque_limit
     # [False], so the saturation does not distort the posture tasks.
     torque_scaling: bool = True
@@ -189,3 +217,21 @@ class ControllerConfig:
     # coasts) instead of the phase-coupled row, which still drags the foot along with the LIP
     # point at beta = 0 [False]. Off: it fell after the forward push at E_des = 0.5.
     coast_swing: bool = False
+    # How the commanded task acceleration is made feasible ["beta": scale the swing row(s) by
+    # beta in [0, 1], see friction_margin]. "qp": the whole task acceleration r (all four rows,
+    # the phase-coupled swing terms included) is replaced by the feasible one nearest to the
+    # command in the weighted norm qp_weights, subject to the same friction margin and torque
+    # limit (tau and lambda are affine in r; a 4-variable QP solved by a small active set). At
+    # beta = 0 the swing rows' unscaled part alone predicted |Fx|/Fz of 0.4-1.5 and torques past
+    # the limit after the forward push at E_des = 0.5, which beta cannot remove.
+    feasibility: str = "beta"
+    # Weights of [theta, height, x_swing, y_swing] deviations in the "qp" feasibility [-]
+    # (larger: kept closer to the command). Posture rows stiff, the swing rows give way first.
+    # During the weight-transfer time, once the trailing foot has left the ground (its normal
+    # force < 1 N) and the command is infeasible, use the nearest feasible whole task
+    # acceleration (the "qp" feasibility) [False: no friction or torque check in the
+    # transfer]. After the forward push at E_des = 0.5 the landing impact's rebound took the new
+    # stance foot's normal force from 640 to 123 N inside the transfer while the COM-height
+    # task, seeing the COM pushed up, asked for a downward acceleration: the foot slid.
+    transfer_qp: bool = False
+    qp_weights: list[float] = dc.field(default_factory=lambda: [100.0, 100.0, 1.0, 10.0])

@@ -52,15 +52,24 @@ class Gait:
     weight_transfer: float  # s
     guard_height: float  # m, 0 = off
     guard_start: float
+    guard_past_trigger: bool
+    retime: bool
+    start_after_transfer: bool
+    retime_lag: float  # m
+    retime_span: float  # m
     height_target: float  # m, target of the vertical task
     # controller
     null_space: bool
     phase_in_jacobian: bool
     height_task: str  # "hip" | "com"
     friction_limit: float  # |Fx|/Fz limit of the swing scaling, 0 = off
+    fz_lookahead: float  # s
     torque_scaling: bool
     scale_vertical: bool
     coast_swing: bool
+    feasibility: str  # "beta" | "qp" | "beta_qp"
+    transfer_qp: bool
+    qp_weights: tuple[float, float, float, float]
     kp: tuple[float, float, float, float]
     kd: tuple[float, float, float, float]
     torque_limit: float  # N m
@@ -100,6 +109,8 @@ def resolve(scenario) -> Gait:
     height_task = "hip" if paper else ct.height_task
     if height_task not in ("hip", "com"):
         raise ValueError(f"controller.height_task = {height_task!r}: one of 'hip', 'com'")
+    if ct.feasibility not in ("beta", "qp", "beta_qp"):
+        raise ValueError(f"controller.feasibility = {ct.feasibility!r}: one of 'beta', 'qp'")
     # The longest step must be reachable: foot at most sqrt(0.8^2 - H^2) ahead of the hip.
     reach = math.sqrt(0.8**2 - pl.height**2)
     if hi * X > reach + 0.05:
@@ -135,14 +146,23 @@ def resolve(scenario) -> Gait:
         weight_transfer=0.0 if paper else sw.weight_transfer,
         guard_height=0.0 if paper else sw.guard_height,
         guard_start=sw.guard_start,
+        guard_past_trigger=False if paper else sw.guard_past_trigger,
+        retime=False if paper else sw.retime,
+        start_after_transfer=False if paper else sw.start_after_transfer,
+        retime_lag=sw.retime_lag,
+        retime_span=sw.retime_span,
         height_target=pl.com_height if height_task == "com" else pl.height,
         null_space=False if paper else ct.null_space,
         phase_in_jacobian=False if paper else ct.phase_in_jacobian,
         height_task=height_task,
         friction_limit=0.0 if paper else ct.friction_margin * mu,
+        fz_lookahead=0.0 if paper else ct.normal_force_lookahead,
         torque_scaling=False if paper else ct.torque_scaling,
         scale_vertical=ct.scale_vertical,
         coast_swing=False if paper else ct.coast_swing,
+        feasibility="beta" if paper else ct.feasibility,
+        transfer_qp=False if paper else ct.transfer_qp,
+        qp_weights=tuple(ct.qp_weights),
         kp=tuple(ct.kp),
         kd=tuple(ct.kd),
         torque_limit=ct.torque_limit,

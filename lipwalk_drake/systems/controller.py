@@ -63,6 +63,40 @@ def _beta_limit(g0, g1) -> float:
     return beta
 
 
+def _nearest_feasible(A: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray | None:
+    """argmin 0.5 d^T diag(w) d subject to A d <= b (small dense problem), or None.
+
+    Primal active set on z = sqrt(w) d: add the most violated constraint, project 0 onto the
+    active constraints' affine set, drop any with a negative multiplier; at most 4 active.
+    """
+    iw = 1.0 / np.sqrt(w)
+    At = A * iw  # A W^-1/2
+    active: list[int] = []
+    z = np.zeros(A.shape[1])
+    for _ in range(12):
+        viol = At @ z - b
+        k = int(np.argmax(viol))
+        if viol[k] <= 1e-9 * (1.0 + abs(b[k])):
+            return iw * z
+        if k in active or len(active) >= A.shape[1]:
+            return None
+        active.append(k)
+        while True:
+            Aa = At[active]
+            G = Aa @ Aa.T
+            try:
+                lam = np.linalg.solve(G, b[active])
+            except np.linalg.LinAlgError:
+                return None
+            # z = Aa^T lam; KKT multipliers mu = -lam must be >= 0.
+            if np.all(lam <= 1e-12) or len(active) == 1:
+                break
+            j = int(np.argmax(lam))
+            active.pop(j)
+        z = Aa.T @ lam
+    return None
+
+
 class TaskSpaceController(LeafSystem):
     """Task-space PD controller of eq (36), paper or completed.
 
@@ -79,7 +113,7 @@ class TaskSpaceController(LeafSystem):
             residual (M qdd + C qdot + G)_5 [N m]].
     """
 
-    def __init__(self, plant: MultibodyPlant, gait: Gait) -> None:
+    def __init__(self, plant: MultibodyPlant, gait: Gait, time_step: float = 0.0) -> None:
         super().__init__()
         self.set_name("task_space_controller")
         self._g = gait
@@ -94,6 +128,7 @@ class TaskSpaceController(LeafSystem):
         )
         self._world = plant.world_frame()
         self._diag = np.zeros(4)
+        self._dbg = None  # debugging: dict time -> (e, edot, Jdot qdot, targets, xdot)
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._plan_in = self.DeclareVectorInputPort("planner_state", NSTATE)
         self._tgt_in = self.DeclareVectorInputPort("task_targets", 20)
@@ -106,6 +141,13 @@ class TaskSpaceController(LeafSystem):
             self._guard_in.ticket(),
             self._forces_in.ticket(),
         }
+        self._fz_rate = gait.fz_lookahead > 0.0 and time_step > 0.0
+        if self._fz_rate:
+            # [forces one tick ago (4), forces now (4)], for the normal force's rate of change.
+            self._dt = time_step
+            self._fxd = self.DeclareDiscreteState(BasicVector(np.full(8, np.nan)))
+            self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._store_forces)
+            deps.add(self.xd_ticket())
         self.DeclareVectorOutputPort("actuation", model.NU, self._calc, prerequisites_of_calc=deps)
         self.DeclareVectorOutputPort("diagnostics", 4, self._calc_diag, prerequisites_of_calc=deps)
 
@@ -158,6 +200,8 @@ class TaskSpaceController(LeafSystem):
             ed = J @ qd
             Jdv = Jdv - d2 * (xd * xd) - d1 * Jdvx
             cmd = -self._kp * e - self._kd * ed - Jdv
+            if self._dbg is not None:
+                self._dbg[round(context.get_time(), 6)] = (e.copy(), ed.copy(), Jdv.copy(), tgt.copy(), xd)
         else:
             e = P - pd
             ed = J @ qd - vd
@@ -172,11 +216,20 @@ class TaskSpaceController(LeafSystem):
             plan[S["t_touchdown"]] >= 0.0
             and context.get_time() - plan[S["t_touchdown"]] < g.weight_transfer
         )
-        fz_meas = (
-            self._forces_in.Eval(context)[2 * stance + 1]
-            if self._forces_in.HasValue(context)
-            else np.inf
-        )
+        forces = self._forces_in.Eval(context) if self._forces_in.HasValue(context) else None
+        fz_meas = forces[2 * stance + 1] if forces is not None else np.inf
+        if self._fz_rate and forces is not None:
+            prev = context.get_discrete_state(0).value()[2 * stance + 1]
+            if prev == prev:  # not NaN (the first tick)
+                fz_meas = min(fz_meas, fz_meas + (fz_meas - prev) * (g.fz_lookahead / self._dt))
+        if in_transfer and g.transfer_qp and forces is not None and forces[3 - 2 * stance] < 1.0:
+            ta, _, la, _ = self._family(t, J, cmd, np.zeros(4))
+            if self._infeasible(ta, la, fz_meas):
+                tau = self._qp(t, J, cmd, fz_meas, False)
+                self._diag[0] = -1.0
+                return tau
+        if g.feasibility == "qp":
+            return self._qp(t, J, cmd, fz_meas, in_transfer)
         ta, tb, la, lb = self._family(t, J, ra, rb)
         beta = 1.0 if in_transfer else self._beta(ta, tb, la, lb, fz_meas)
         if beta < 1.0 and g.coast_swing and g.phase_in_jacobian:
@@ -193,10 +246,60 @@ class TaskSpaceController(LeafSystem):
             b2 = self._beta(*f2, fz_meas)
             ta, tb, la, lb = f2
             beta = b2
+        if g.feasibility == "beta_qp" and not in_transfer and beta <= 0.0:
+            # beta = 0 may itself be infeasible (the unscaled rows alone): then the nearest
+            # feasible whole task acceleration to the beta = 0 command.
+            r0 = ra + 0.0 * rb
+            if self._infeasible(ta, la, fz_meas):
+                tau = self._qp(t, J, r0, fz_meas, False)
+                self._diag[0] = -1.0
+                return tau
         tau = ta + beta * tb
         lam = la + beta * lb
         self._diag[:] = (beta, lam[0], lam[1], tau[UNACTUATED])
         return tau[:4]
+
+    def _infeasible(self, ta, la, fz_meas: float) -> bool:
+        g = self._g
+        if g.torque_scaling and np.any(np.abs(ta[:4]) > self._lim):
+            return True
+        if g.friction_limit > 0.0:
+            fz = min(la[1], fz_meas)
+            return abs(la[0]) > g.friction_limit * fz
+        return False
+
+    def _qp(self, t: PinnedTerms, J, cmd, fz_meas: float, in_transfer: bool) -> np.ndarray:
+        """Torques of the feasible task acceleration nearest to ``cmd`` (feasibility = "qp")."""
+        g = self._g
+        tc, tB, lc, lB = self._family(t, J, cmd, np.eye(4))
+        flag = 1.0
+        if not in_transfer:
+            rows, rhs = [], []
+            mu = g.friction_limit
+            if mu > 0.0:
+                fz, fzB = lc[1], lB[1]
+                if fz_meas < fz:
+                    fz, fzB = fz_meas, np.zeros(4)
+                rows += [lB[0] - mu * fzB, -lB[0] - mu * fzB]
+                rhs += [-(lc[0] - mu * fz), -(-lc[0] - mu * fz)]
+            n_fric = len(rows)
+            if g.torque_scaling:
+                lim = self._lim
+                for i in range(4):
+                    rows += [tB[i], -tB[i]]
+                    rhs += [lim - tc[i], lim + tc[i]]
+            A, b = np.array(rows), np.array(rhs)
+            if A.size and np.any(b < 0.0):
+                w = np.array(g.qp_weights)
+                d = _nearest_feasible(A, b, w)
+                if d is None and n_fric:  # friction alone
+                    d = _nearest_feasible(A[:n_fric], b[:n_fric], w)
+                if d is not None:
+                    tc = tc + tB @ d
+                    lc = lc + lB @ d
+                    flag = 0.0
+        self._diag[:] = (flag, lc[0], lc[1], tc[UNACTUATED])
+        return tc[:4]
 
     def _family(self, t: PinnedTerms, J: np.ndarray, ra: np.ndarray, rb: np.ndarray):
         """Torques and ground force affine in beta: (tau_a, tau_b, lambda_a, lambda_b).
@@ -207,14 +310,16 @@ class TaskSpaceController(LeafSystem):
         A = J @ J.T
         sol = np.linalg.solve(A, np.column_stack((ra, rb)))
         qa = J.T @ sol[:, 0]
-        qb = J.T @ sol[:, 1]
+        qb = J.T @ sol[:, 1] if rb.ndim == 1 else J.T @ sol[:, 1:]
         h = t.Cv + t.G
         M = t.M
         if self._g.null_space:
             n = null_vector(J)
             m5n = M[UNACTUATED] @ n
             qa = qa - ((M[UNACTUATED] @ qa + h[UNACTUATED]) / m5n) * n
-            qb = qb - ((M[UNACTUATED] @ qb) / m5n) * n
+            qb = qb - np.multiply.outer(n, M[UNACTUATED] @ qb / m5n) if rb.ndim > 1 else (
+                qb - ((M[UNACTUATED] @ qb) / m5n) * n
+            )
         ta = M @ qa + h
         tb = M @ qb
         la = self._dyn.ground_force(t, qa)
@@ -275,6 +380,13 @@ class TaskSpaceController(LeafSystem):
         lam = self._dyn.ground_force(t, qdd)
         self._diag[:] = (1.0, lam[0], lam[1], tau[UNACTUATED])
         return tau[:4]
+
+    def _store_forces(self, context: Context, discrete) -> None:
+        x = context.get_discrete_state(0).value()
+        new = np.empty(8)
+        new[0:4] = x[4:8]
+        new[4:8] = self._forces_in.Eval(context)
+        discrete.set_value(0, new)
 
     def _calc(self, context: Context, out: BasicVector) -> None:
         tau = self._torques(context)

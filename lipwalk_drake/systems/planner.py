@@ -38,6 +38,9 @@ STATE_FIELDS = (
     "swing_y0_S",  # swing foot y in S at lift-off [m]
     "X_step",  # step trigger of this stance [m] (eq 11, or closer: gait.plan_step)
     "E_plan",  # orbit energy the current L_des was planned with [J/kg]
+    "swing_lag",  # phase deficit delta of the swing curve, sigma = s - delta (swing.retime) [-]
+    "swing_x_start",  # LIP x in S the swing curve starts from (swing.start_after_transfer) [m]
+    "swing_rate",  # its rate factor kappa in [0, 1], d sigma/dt = kappa ds/dt [-]
 )
 S = {name: i for i, name in enumerate(STATE_FIELDS)}
 NSTATE = len(STATE_FIELDS)
@@ -69,6 +72,10 @@ class LipState:
         h = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, p).rotational()[1]
         return com[0] - foot_x, h / (self._mass * g.z0)
 
+    def com_velocity_x(self) -> float:
+        """Whole-body COM horizontal velocity [m/s] at the state of the last call."""
+        return self._plant.CalcCenterOfMassTranslationalVelocityInWorld(self._ctx)[0]
+
 
 def initial_state(q0: np.ndarray, gait: Gait) -> np.ndarray:
     """Planner state for plant positions ``q0`` at rest: the lower foot stands."""
@@ -89,6 +96,9 @@ def initial_state(q0: np.ndarray, gait: Gait) -> np.ndarray:
     s[S["t_touchdown"]] = -1.0
     s[S["swing_x0_S"]] = feet[1 - stance, 0] - feet[stance, 0]
     s[S["swing_y0_S"]] = feet[1 - stance, 1] - feet[stance, 1]
+    s[S["swing_lag"]] = 0.0
+    s[S["swing_rate"]] = 1.0
+    s[S["swing_x_start"]] = s[S["x_start_S"]]
     return s
 
 
@@ -115,6 +125,7 @@ class LipFootPlacementPlanner(LeafSystem):
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
         self._edes_in = self.DeclareVectorInputPort("desired_orbit_energy", 1)
+        self._dt = time_step
         self._x0 = initial_state(q0, gait)
         self._xd = self.DeclareDiscreteState(BasicVector(self._x0))
         self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
@@ -171,12 +182,15 @@ class LipFootPlacementPlanner(LeafSystem):
         stance = int(s[S["stance"]])
         x, xd = self._lip(q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
         X_step = s[S["X_step"]]
+        x_acc = x
+        if g.retime:  # the swing's own progress decides when a touchdown counts
+            x_acc = x - s[S["swing_lag"]] * (X_step - s[S["swing_x_start"]])
         if g.switch == "position":
             switch = x >= X_step
         else:
             f = self._forces_in.Eval(context)
             fz_swing = f[2 * (1 - stance) + 1]
-            switch = x >= g.touchdown_min_ratio * X_step and fz_swing > g.touchdown_force
+            switch = x_acc >= g.touchdown_min_ratio * X_step and fz_swing > g.touchdown_force
         e_target = self._e_target(context)
         if switch:
             feet = model.foot_points(q)
@@ -185,6 +199,7 @@ class LipFootPlacementPlanner(LeafSystem):
             s[S["foot_x_W"]], s[S["foot_z_W"]] = feet[new]
             x, xd = self._lip(q, v, feet[new, 0], feet[new, 1])
             s[S["x_start_S"]] = x
+            s[S["swing_x_start"]] = x
             s[S["L_prev"]] = s[S["L_des"]] if g.mode == "paper" else -x
             s[S["steps"]] += 1
             s[S["t_touchdown"]] = context.get_time()
@@ -206,4 +221,43 @@ class LipFootPlacementPlanner(LeafSystem):
             L = g.lo * g.X if b <= 0.0 else min(max(b**0.5, g.lo * g.X), g.hi * g.X)
             s[S["L_des"]] = L
             s[S["E_plan"]] = e
+        if (
+            g.start_after_transfer
+            and s[S["t_touchdown"]] >= 0.0
+            and s[S["swing_x_start"]] == s[S["x_start_S"]]
+            and context.get_time() - s[S["t_touchdown"]] >= g.weight_transfer
+        ):
+            s[S["swing_x_start"]] = min(x, s[S["X_step"]] - 0.05)
+        if g.retime:
+            # The swing source moves the curve with the COM's own velocity, so integrate that
+            # (L / (m z0) also counts the swing leg's angular momentum).
+            if g.lip_point == "com":
+                self._lip(q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
+                xd = self._lip.com_velocity_x()
+            self._advance_swing_phase(s, q, x, xd, switch)
         discrete.set_value(0, s)
+
+    def _advance_swing_phase(
+        self, s: np.ndarray, q: np.ndarray, x: float, xd: float, switch: bool
+    ) -> None:
+        """Integrate the swing curve's phase deficit delta over one tick (swing.retime)."""
+        g = self._gait
+        if switch:
+            s[S["swing_lag"]], s[S["swing_rate"]] = 0.0, 1.0
+            return
+        span = s[S["X_step"]] - s[S["swing_x_start"]]
+        if span <= 1e-6:
+            return
+        sig = (x - s[S["swing_x_start"]]) / span - s[S["swing_lag"]]
+        st = int(s[S["stance"]])
+        feet = model.foot_points(q)
+        x_sw = feet[1 - st, 0] - feet[st, 0]
+        xs0 = s[S["swing_x0_S"]]
+        xe = s[S["X_step"]] + s[S["L_des"]]
+        c = min(max(sig, 0.0), 1.0)
+        lag = xs0 + (xe - xs0) * c * c * (3.0 - 2.0 * c) - x_sw
+        k = 1.0 - (lag - g.retime_lag) / g.retime_span
+        k = min(max(k, 0.0), 1.0)
+        s[S["swing_rate"]] = k
+        if k < 1.0:
+            s[S["swing_lag"]] += self._dt * (1.0 - k) * xd / span

@@ -104,6 +104,14 @@ class SwingTrajectorySource(LeafSystem):
         p = self._plan_in.Eval(context)
         x, xd = self.phase_state(xs[:7], xs[7:], p[S["foot_x_W"]])
         xdd = g.g * x / g.z0  # LIP, eq (2)
+        kap = 1.0
+        if g.retime:
+            # The curve follows the planner's swing phase sigma: x_v = x_start + sigma span,
+            # moving at kappa times the LIP point (d/dx of the targets scale with kappa).
+            kap = p[S["swing_rate"]]
+            if kap < 1.0 or p[S["swing_lag"]] != 0.0:
+                x = x - p[S["swing_lag"]] * (p[S["X_step"]] - p[S["swing_x_start"]])
+                xd, xdd = kap * xd, kap * xdd
         r = np.zeros(NTARGETS)
         r[1] = g.height_target
         t_since = context.get_time() - p[S["t_touchdown"]]
@@ -121,7 +129,7 @@ class SwingTrajectorySource(LeafSystem):
                     slope = g.press_speed / max(v2, 0.09) ** 0.5
                 c = swing_smooth_from(
                     x,
-                    p[S["x_start_S"]],
+                    p[S["swing_x_start"]],
                     p[S["X_step"]],
                     p[S["L_des"]],
                     g.clearance,
@@ -134,15 +142,18 @@ class SwingTrajectorySource(LeafSystem):
             r[2], r[3] = xw, yw
             r[6], r[7] = xw1 * xd, yw1 * xd
             r[10], r[11] = xw2 * xd * xd + xw1 * xdd, yw2 * xd * xd + yw1 * xdd
-            r[14], r[15] = xw1, yw1
-            r[18], r[19] = xw2, yw2
-            if g.guard_height > 0.0 and g.shape == "smooth" and x < p[S["X_step"]]:
+            r[14], r[15] = xw1 * kap, yw1 * kap
+            r[18], r[19] = xw2 * kap * kap, yw2 * kap * kap
+            if g.guard_height > 0.0 and g.shape == "smooth" and (
+                g.guard_past_trigger or x < p[S["X_step"]]
+            ):
                 st = int(p[S["stance"]])
                 feet = model.foot_points(xs[:7])
                 x_sw = feet[1 - st, 0] - feet[st, 0]
                 xe = p[S["X_step"]] + p[S["L_des"]]
                 yg, kg = landing_guard(x_sw, p[S["swing_x0_S"]], xe, g.guard_height, g.guard_start)
-                if yg > yw:
+                # (Past the trigger a foot that has arrived, yg = 0, descends freely.)
+                if yg > yw and (yg > 0.0 or not g.guard_past_trigger):
                     r[3], r[7], r[11], r[15], r[19] = yg, 0.0, 0.0, 0.0, 0.0
                     r[20] = kg
         out.set_value(r)

@@ -43,7 +43,7 @@ def add_walking_controller(
         LipFootPlacementPlanner(plant, gait, initial_positions(scenario), dt)
     )
     swing = builder.AddSystem(SwingTrajectorySource(plant, gait))
-    ctrl = builder.AddSystem(TaskSpaceController(plant, gait))
+    ctrl = builder.AddSystem(TaskSpaceController(plant, gait, dt))
     state = plant.get_state_output_port()
     builder.Connect(state, planner.GetInputPort("plant_state"))
     builder.Connect(foot_forces_port, planner.GetInputPort("foot_forces_W"))
