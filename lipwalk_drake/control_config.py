@@ -139,6 +139,12 @@ class SwingConfig:
     # this long while the new stance leg takes the load. 30 ms: ~1/3 of the contact period
     # 2 pi sqrt(m/k) = 88 ms, enough to unload the trailing foot without a jerk.
     weight_transfer: float = 0.03
+    # ... and beyond it, up to weight_transfer_max [s], until the new stance foot's measured
+    # normal force is back above this [N] [0: a fixed weight_transfer]. A hard landing (after
+    # the forward push at E_des = 0.5, hydroelastic: 1068 N) rebounds to a few tens of N about
+    # 30 ms later; a swing started in that dip slides the barely loaded stance foot.
+    transfer_min_force: float = 0.0
+    weight_transfer_max: float = 0.08
     # Landing guard [0: off]: while the swing foot's own horizontal progress sigma toward
     # X + L_des is past guard_start, it may not come below guard_height (1 - sigma) /
     # (1 - guard_start) [m]. A foot slowed down by the friction scaling then lands where it was

@@ -50,6 +50,8 @@ class Gait:
     trigger_min: float
     trigger_min_time: float  # s
     weight_transfer: float  # s
+    transfer_min_force: float  # N, 0 = off
+    weight_transfer_max: float  # s
     guard_height: float  # m, 0 = off
     guard_start: float
     guard_past_trigger: bool
@@ -144,6 +146,8 @@ def resolve(scenario) -> Gait:
         trigger_min=pl.trigger_min_ratio,
         trigger_min_time=pl.trigger_min_time,
         weight_transfer=0.0 if paper else sw.weight_transfer,
+        transfer_min_force=0.0 if paper else sw.transfer_min_force,
+        weight_transfer_max=sw.weight_transfer_max,
         guard_height=0.0 if paper else sw.guard_height,
         guard_start=sw.guard_start,
         guard_past_trigger=False if paper else sw.guard_past_trigger,

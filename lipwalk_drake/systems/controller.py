@@ -215,7 +215,7 @@ class TaskSpaceController(LeafSystem):
         in_transfer = (
             plan[S["t_touchdown"]] >= 0.0
             and context.get_time() - plan[S["t_touchdown"]] < g.weight_transfer
-        )
+        ) or plan[S["transfer_hold"]] > 0.0
         forces = self._forces_in.Eval(context) if self._forces_in.HasValue(context) else None
         fz_meas = forces[2 * stance + 1] if forces is not None else np.inf
         if self._fz_rate and forces is not None:

@@ -40,6 +40,7 @@ STATE_FIELDS = (
     "E_plan",  # orbit energy the current L_des was planned with [J/kg]
     "swing_lag",  # phase deficit delta of the swing curve, sigma = s - delta (swing.retime) [-]
     "swing_x_start",  # LIP x in S the swing curve starts from (swing.start_after_transfer) [m]
+    "transfer_hold",  # 1 while the weight transfer waits for the stance foot's load [-]
     "swing_rate",  # its rate factor kappa in [0, 1], d sigma/dt = kappa ds/dt [-]
 )
 S = {name: i for i, name in enumerate(STATE_FIELDS)}
@@ -200,6 +201,7 @@ class LipFootPlacementPlanner(LeafSystem):
             x, xd = self._lip(q, v, feet[new, 0], feet[new, 1])
             s[S["x_start_S"]] = x
             s[S["swing_x_start"]] = x
+            s[S["transfer_hold"]] = 1.0 if g.transfer_min_force > 0.0 else 0.0
             s[S["L_prev"]] = s[S["L_des"]] if g.mode == "paper" else -x
             s[S["steps"]] += 1
             s[S["t_touchdown"]] = context.get_time()
@@ -221,6 +223,12 @@ class LipFootPlacementPlanner(LeafSystem):
             L = g.lo * g.X if b <= 0.0 else min(max(b**0.5, g.lo * g.X), g.hi * g.X)
             s[S["L_des"]] = L
             s[S["E_plan"]] = e
+        if s[S["transfer_hold"]] > 0.0 and not switch:
+            since = context.get_time() - s[S["t_touchdown"]]
+            f = self._forces_in.Eval(context)
+            loaded = f[2 * int(s[S["stance"]]) + 1] >= g.transfer_min_force
+            if since >= g.weight_transfer_max or (since >= g.weight_transfer and loaded):
+                s[S["transfer_hold"]] = 0.0
         if (
             g.start_after_transfer
             and s[S["t_touchdown"]] >= 0.0

@@ -115,7 +115,9 @@ class SwingTrajectorySource(LeafSystem):
         r = np.zeros(NTARGETS)
         r[1] = g.height_target
         t_since = context.get_time() - p[S["t_touchdown"]]
-        if p[S["t_touchdown"]] >= 0.0 and t_since < g.weight_transfer:
+        if (p[S["t_touchdown"]] >= 0.0 and t_since < g.weight_transfer) or p[
+            S["transfer_hold"]
+        ] > 0.0:
             r[2], r[3] = p[S["swing_x0_S"]], p[S["swing_y0_S"]]
         else:
             if g.shape == "paper":
