@@ -140,10 +140,12 @@ class SwingConfig:
     # 2 pi sqrt(m/k) = 88 ms, enough to unload the trailing foot without a jerk.
     weight_transfer: float = 0.03
     # ... and beyond it, up to weight_transfer_max [s], until the new stance foot's measured
-    # normal force is back above this [N] [0: a fixed weight_transfer]. A hard landing (after
-    # the forward push at E_des = 0.5, hydroelastic: 1068 N) rebounds to a few tens of N about
-    # 30 ms later; a swing started in that dip slides the barely loaded stance foot.
-    transfer_min_force: float = 0.0
+    # normal force is back above transfer_min_force [N] [0: a fixed weight_transfer]. A hard
+    # landing (after the forward push at E_des = 0.5, hydroelastic: 1068 N) rebounds to ~44 N
+    # about 30 ms later; a swing started in that dip slid the barely loaded stance foot
+    # (|Fx|/Fz = mu). 100 N: ~1/4 of the weight (150 and 200 N still slid in that case; 80 and
+    # 120 N pass all cases). 80 ms: less than one contact period past the landing.
+    transfer_min_force: float = 100.0
     weight_transfer_max: float = 0.08
     # Landing guard [0: off]: while the swing foot's own horizontal progress sigma toward
     # X + L_des is past guard_start, it may not come below guard_height (1 - sigma) /
@@ -152,27 +154,19 @@ class SwingConfig:
     # stance foot several cm after pushes). 1 cm over the last 20 % of the swing.
     guard_height: float = 0.01
     guard_start: float = 0.8
-    # Keep the landing guard on after the LIP point has passed the trigger, until the foot
-    # arrives [False: past the trigger the foot descends wherever it is]. A foot held back by
-    # the friction scaling otherwise scuffs down short of its foothold and is dragged along the
-    # ground until its normal force counts as a touchdown.
-    guard_past_trigger: bool = False
     # Re-time the swing against the foot's actual progress [False: the swing curve's phase is
-    # the LIP point's s]. True: the planner integrates its own swing phase sigma at the rate
-    # kappa * ds/dt, kappa = 1 - (lag - retime_lag) / retime_span clamped to [0, 1], lag the
-    # swing foot's horizontal shortfall behind the curve at sigma [m]; the targets (both rows)
-    # follow sigma, and a touchdown is accepted once sigma (not s) is past
-    # touchdown_min_ratio X. A foot held back by the friction scaling is then not asked to
-    # catch up (after the forward push at E_des = 0.5 it lagged 18 cm and its catch-up at
-    # 3 m/s loaded the stance foot past the friction cone and the torque limit).
-    retime: bool = False
-    # Start the swing curve where the LIP point is when the weight transfer ends [False: from
-    # the stance's start x_start, so at the end of the transfer the target jumps ahead of the
-    # held foot by b(s) of the whole swing, with its velocity, in one tick: after the forward
-    # push that step in the torque (24 -> 150 N m) met the post-impact dip of the normal force
-    # (640 -> 123 N) and the new stance foot slid].
-    start_after_transfer: bool = False
-    retime_lag: float = 0.02
+    # the LIP point's s]. True: the curve (both rows) follows sigma = s - delta; the planner
+    # integrates the phase deficit delta at the rate (1 - kappa) ds/dt, kappa = 1 - (lag -
+    # retime_lag) / retime_span clamped to [0, 1], lag the swing foot's horizontal shortfall
+    # behind the curve at sigma [m], and a touchdown counts once x - delta (L' + X_step), not
+    # x, is past touchdown_min_ratio X_step. A foot held back (by the friction scaling, the
+    # weight transfer) is then not asked to catch up: after the forward push at E_des = 0.5 it
+    # lagged 18 cm and its catch-up at 3 m/s loaded the stance foot past the friction cone
+    # and the torque limit (4.4 mm slip). Only lags beyond 8 cm re-time (a normal step lags
+    # less, so it is unchanged); 4 cm more stop the curve. Sensitive: 0.07 or 0.09 m let the
+    # 90-110 N forward pushes slide or fall again.
+    retime: bool = True
+    retime_lag: float = 0.08
     retime_span: float = 0.04
 
 
@@ -212,7 +206,8 @@ class ControllerConfig:
     # measurement is a tick old and the rigid pinned model cannot foresee the contact's own
     # rebound after a landing (after the forward push at E_des = 0.5 the normal force fell 15
     # N/ms, 640 -> 123 N, as the swing began, and the new stance foot slid at |Fx|/Fz = mu).
-    normal_force_lookahead: float = 0.0
+    # 2 ms (two ticks); 1 and 4 ms gave the same result.
+    normal_force_lookahead: float = 0.002
     # Likewise scale the swing part down whenever a predicted torque would pass torque_limit
     # [False], so the saturation does not distort the posture tasks.
     torque_scaling: bool = True
@@ -229,15 +224,19 @@ class ControllerConfig:
     # command in the weighted norm qp_weights, subject to the same friction margin and torque
     # limit (tau and lambda are affine in r; a 4-variable QP solved by a small active set). At
     # beta = 0 the swing rows' unscaled part alone predicted |Fx|/Fz of 0.4-1.5 and torques past
-    # the limit after the forward push at E_des = 0.5, which beta cannot remove.
+    # the limit after the forward push at E_des = 0.5, which beta cannot remove. "beta_qp":
+    # beta, and the "qp" from the beta = 0 command when that is itself infeasible. Both fell
+    # after the forward push at E_des = 0.5 (3.1-3.7 s, for several qp_weights): relaxing the
+    # posture and swing-height rows costs more than the friction it buys.
     feasibility: str = "beta"
-    # Weights of [theta, height, x_swing, y_swing] deviations in the "qp" feasibility [-]
-    # (larger: kept closer to the command). Posture rows stiff, the swing rows give way first.
     # During the weight-transfer time, once the trailing foot has left the ground (its normal
     # force < 1 N) and the command is infeasible, use the nearest feasible whole task
     # acceleration (the "qp" feasibility) [False: no friction or torque check in the
     # transfer]. After the forward push at E_des = 0.5 the landing impact's rebound took the new
     # stance foot's normal force from 640 to 123 N inside the transfer while the COM-height
     # task, seeing the COM pushed up, asked for a downward acceleration: the foot slid.
-    transfer_qp: bool = False
+    transfer_qp: bool = True
+    # Weights of [theta, height, x_swing, y_swing] deviations in the "qp" feasibility and
+    # transfer_qp [-] (larger: kept closer to the command). Posture rows stiff, the horizontal
+    # swing gives way first, then the swing height.
     qp_weights: list[float] = dc.field(default_factory=lambda: [100.0, 100.0, 1.0, 10.0])

@@ -54,9 +54,7 @@ class Gait:
     weight_transfer_max: float  # s
     guard_height: float  # m, 0 = off
     guard_start: float
-    guard_past_trigger: bool
     retime: bool
-    start_after_transfer: bool
     retime_lag: float  # m
     retime_span: float  # m
     height_target: float  # m, target of the vertical task
@@ -150,9 +148,7 @@ def resolve(scenario) -> Gait:
         weight_transfer_max=sw.weight_transfer_max,
         guard_height=0.0 if paper else sw.guard_height,
         guard_start=sw.guard_start,
-        guard_past_trigger=False if paper else sw.guard_past_trigger,
         retime=False if paper else sw.retime,
-        start_after_transfer=False if paper else sw.start_after_transfer,
         retime_lag=sw.retime_lag,
         retime_span=sw.retime_span,
         height_target=pl.com_height if height_task == "com" else pl.height,

@@ -29,6 +29,12 @@ of eq (30) is not enforced, and the task targets use the LIP's x_ddot = g x / y0
   force lambda = (M vdot + C v - tau_g)[base x, z] are affine in beta, so beta is closed form);
   not applied during the weight-transfer time after a touchdown, when the trailing foot still
   carries load the pinned model does not see;
+* ``normal_force_lookahead``: that Fz is also bounded by the measured normal force
+  extrapolated along its last change (a two-sample discrete state of the measured forces);
+* ``transfer_qp`` (and ``feasibility = "qp"`` / ``"beta_qp"``): the whole task acceleration r
+  is replaced by the feasible one nearest to the command in a weighted norm (tau and lambda are
+  affine in r: a 4-variable QP, :func:`_nearest_feasible`); ``transfer_qp`` does so inside the
+  weight transfer once the trailing foot has left the ground;
 * the landing guard of the swing source enters J_y like the phase: y_sw - y_guard(x_sw(q));
 * torques saturate at +-torque_limit in both modes.
 """
@@ -128,7 +134,6 @@ class TaskSpaceController(LeafSystem):
         )
         self._world = plant.world_frame()
         self._diag = np.zeros(4)
-        self._dbg = None  # debugging: dict time -> (e, edot, Jdot qdot, targets, xdot)
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._plan_in = self.DeclareVectorInputPort("planner_state", NSTATE)
         self._tgt_in = self.DeclareVectorInputPort("task_targets", 20)
@@ -200,8 +205,6 @@ class TaskSpaceController(LeafSystem):
             ed = J @ qd
             Jdv = Jdv - d2 * (xd * xd) - d1 * Jdvx
             cmd = -self._kp * e - self._kd * ed - Jdv
-            if self._dbg is not None:
-                self._dbg[round(context.get_time(), 6)] = (e.copy(), ed.copy(), Jdv.copy(), tgt.copy(), xd)
         else:
             e = P - pd
             ed = J @ qd - vd
@@ -317,9 +320,10 @@ class TaskSpaceController(LeafSystem):
             n = null_vector(J)
             m5n = M[UNACTUATED] @ n
             qa = qa - ((M[UNACTUATED] @ qa + h[UNACTUATED]) / m5n) * n
-            qb = qb - np.multiply.outer(n, M[UNACTUATED] @ qb / m5n) if rb.ndim > 1 else (
-                qb - ((M[UNACTUATED] @ qb) / m5n) * n
-            )
+            if rb.ndim > 1:  # several columns (the QP's unit directions)
+                qb = qb - np.multiply.outer(n, M[UNACTUATED] @ qb / m5n)
+            else:
+                qb = qb - ((M[UNACTUATED] @ qb) / m5n) * n
         ta = M @ qa + h
         tb = M @ qb
         la = self._dyn.ground_force(t, qa)

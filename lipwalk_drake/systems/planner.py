@@ -12,7 +12,11 @@ the new stance leg and stance foot (the actual swing foot point), x_start = -L',
 foot's lift-off position and the step count. (2) planning -- on a switch and while the phase
 s < ``freeze_phase``, (X_step, L_des) = :func:`lipwalk_drake.gait.plan_step` of the current
 orbit energy (eqs 15, 18 and the adaptive trigger); later in the stance L_des is re-planned only
-if the energy moves by more than ``replan_energy`` (a push) before ``replan_phase``.
+if the energy moves by more than ``replan_energy`` (a push) before ``replan_phase``. (3) the
+weight transfer (``transfer_hold``) ends once the new stance foot carries
+``swing.transfer_min_force``; (4) ``swing.retime``: the swing curve's phase deficit delta grows
+while the swing foot lags more than ``retime_lag`` behind the curve, and a touchdown counts on the
+re-timed phase.
 """
 
 from __future__ import annotations
@@ -39,7 +43,6 @@ STATE_FIELDS = (
     "X_step",  # step trigger of this stance [m] (eq 11, or closer: gait.plan_step)
     "E_plan",  # orbit energy the current L_des was planned with [J/kg]
     "swing_lag",  # phase deficit delta of the swing curve, sigma = s - delta (swing.retime) [-]
-    "swing_x_start",  # LIP x in S the swing curve starts from (swing.start_after_transfer) [m]
     "transfer_hold",  # 1 while the weight transfer waits for the stance foot's load [-]
     "swing_rate",  # its rate factor kappa in [0, 1], d sigma/dt = kappa ds/dt [-]
 )
@@ -99,7 +102,6 @@ def initial_state(q0: np.ndarray, gait: Gait) -> np.ndarray:
     s[S["swing_y0_S"]] = feet[1 - stance, 1] - feet[stance, 1]
     s[S["swing_lag"]] = 0.0
     s[S["swing_rate"]] = 1.0
-    s[S["swing_x_start"]] = s[S["x_start_S"]]
     return s
 
 
@@ -185,7 +187,7 @@ class LipFootPlacementPlanner(LeafSystem):
         X_step = s[S["X_step"]]
         x_acc = x
         if g.retime:  # the swing's own progress decides when a touchdown counts
-            x_acc = x - s[S["swing_lag"]] * (X_step - s[S["swing_x_start"]])
+            x_acc = x - s[S["swing_lag"]] * (X_step - s[S["x_start_S"]])
         if g.switch == "position":
             switch = x >= X_step
         else:
@@ -200,7 +202,6 @@ class LipFootPlacementPlanner(LeafSystem):
             s[S["foot_x_W"]], s[S["foot_z_W"]] = feet[new]
             x, xd = self._lip(q, v, feet[new, 0], feet[new, 1])
             s[S["x_start_S"]] = x
-            s[S["swing_x_start"]] = x
             s[S["transfer_hold"]] = 1.0 if g.transfer_min_force > 0.0 else 0.0
             s[S["L_prev"]] = s[S["L_des"]] if g.mode == "paper" else -x
             s[S["steps"]] += 1
@@ -229,13 +230,6 @@ class LipFootPlacementPlanner(LeafSystem):
             loaded = f[2 * int(s[S["stance"]]) + 1] >= g.transfer_min_force
             if since >= g.weight_transfer_max or (since >= g.weight_transfer and loaded):
                 s[S["transfer_hold"]] = 0.0
-        if (
-            g.start_after_transfer
-            and s[S["t_touchdown"]] >= 0.0
-            and s[S["swing_x_start"]] == s[S["x_start_S"]]
-            and context.get_time() - s[S["t_touchdown"]] >= g.weight_transfer
-        ):
-            s[S["swing_x_start"]] = min(x, s[S["X_step"]] - 0.05)
         if g.retime:
             # The swing source moves the curve with the COM's own velocity, so integrate that
             # (L / (m z0) also counts the swing leg's angular momentum).
@@ -253,10 +247,10 @@ class LipFootPlacementPlanner(LeafSystem):
         if switch:
             s[S["swing_lag"]], s[S["swing_rate"]] = 0.0, 1.0
             return
-        span = s[S["X_step"]] - s[S["swing_x_start"]]
+        span = s[S["X_step"]] - s[S["x_start_S"]]
         if span <= 1e-6:
             return
-        sig = (x - s[S["swing_x_start"]]) / span - s[S["swing_lag"]]
+        sig = (x - s[S["x_start_S"]]) / span - s[S["swing_lag"]]
         st = int(s[S["stance"]])
         feet = model.foot_points(q)
         x_sw = feet[1 - st, 0] - feet[st, 0]

@@ -5,7 +5,9 @@ y_swing]; y_height is the hip height (eq 20) or, with ``controller.height_task =
 COM height. The swing targets are functions of the LIP point's horizontal position x in S
 (the hip in the paper), and their time derivatives follow by the chain rule with xdot and the
 LIP's xddot = g x / z0. The slopes dP/dx and d2P/dx2 are output as well, for a controller that
-tracks y = P - P_des(x(q)) (virtual constraints).
+tracks y = P - P_des(x(q)) (virtual constraints). With ``swing.retime`` the curves follow the
+re-timed phase sigma = s - delta of the planner (x - delta (X_step - x_start), moving at kappa
+xdot), and their slopes scale with kappa and kappa^2.
 """
 
 from __future__ import annotations
@@ -110,7 +112,7 @@ class SwingTrajectorySource(LeafSystem):
             # moving at kappa times the LIP point (d/dx of the targets scale with kappa).
             kap = p[S["swing_rate"]]
             if kap < 1.0 or p[S["swing_lag"]] != 0.0:
-                x = x - p[S["swing_lag"]] * (p[S["X_step"]] - p[S["swing_x_start"]])
+                x = x - p[S["swing_lag"]] * (p[S["X_step"]] - p[S["x_start_S"]])
                 xd, xdd = kap * xd, kap * xdd
         r = np.zeros(NTARGETS)
         r[1] = g.height_target
@@ -131,7 +133,7 @@ class SwingTrajectorySource(LeafSystem):
                     slope = g.press_speed / max(v2, 0.09) ** 0.5
                 c = swing_smooth_from(
                     x,
-                    p[S["swing_x_start"]],
+                    p[S["x_start_S"]],
                     p[S["X_step"]],
                     p[S["L_des"]],
                     g.clearance,
@@ -146,16 +148,13 @@ class SwingTrajectorySource(LeafSystem):
             r[10], r[11] = xw2 * xd * xd + xw1 * xdd, yw2 * xd * xd + yw1 * xdd
             r[14], r[15] = xw1 * kap, yw1 * kap
             r[18], r[19] = xw2 * kap * kap, yw2 * kap * kap
-            if g.guard_height > 0.0 and g.shape == "smooth" and (
-                g.guard_past_trigger or x < p[S["X_step"]]
-            ):
+            if g.guard_height > 0.0 and g.shape == "smooth" and x < p[S["X_step"]]:
                 st = int(p[S["stance"]])
                 feet = model.foot_points(xs[:7])
                 x_sw = feet[1 - st, 0] - feet[st, 0]
                 xe = p[S["X_step"]] + p[S["L_des"]]
                 yg, kg = landing_guard(x_sw, p[S["swing_x0_S"]], xe, g.guard_height, g.guard_start)
-                # (Past the trigger a foot that has arrived, yg = 0, descends freely.)
-                if yg > yw and (yg > 0.0 or not g.guard_past_trigger):
+                if yg > yw:
                     r[3], r[7], r[11], r[15], r[19] = yg, 0.0, 0.0, 0.0, 0.0
                     r[20] = kg
         out.set_value(r)
