@@ -30,22 +30,11 @@ CASES = {
     "edes05_push90": ("paper_edes05", ["pushes=[{force_x: 90.0, start: 2.5, duration: 0.1}]"]),
     "edes05_push110": ("paper_edes05", ["pushes=[{force_x: 110.0, start: 2.5, duration: 0.1}]"]),
 }
-# Measured on this implementation (see README, "Walking results"): after the forward push at
-# E_des = 0.5 the energy excess cannot be removed by the longest reachable step within the
-# friction cone and the torque limit, and the stance foot slides.
-KNOWN = {
-    ("edes05", "slip"): "after the forward push the stance foot slides 4.4 mm (at 2.69-3.29 s)",
-    ("edes05", "friction"): "|Fx|/Fz reaches mu = 0.40 (sliding) on the stances after the push",
-    ("edes05_hydro", "walk"): "falls at 3.72 s (hip too low) after the forward push",
-    ("edes05_hydro", "slip"): "the stance foot slides 73 mm as it falls",
-    ("edes05_hydro", "friction"): "|Fx|/Fz reaches mu = 0.40 (sliding) before the fall",
-    ("edes05_push90", "walk"): "a 90 N forward push fells it at 3.19 s: the 100 N pass is fragile",
-    ("edes05_push90", "slip"): "the stance foot slides 95 mm as it falls",
-    ("edes05_push90", "friction"): "|Fx|/Fz reaches mu = 0.40 before the fall",
-    ("edes05_push110", "walk"): "a 110 N forward push fells it at 3.78 s",
-    ("edes05_push110", "slip"): "the stance foot slides 211 mm as it falls",
-    ("edes05_push110", "friction"): "|Fx|/Fz reaches mu = 0.40 before the fall",
-}
+# Measured on this implementation (see README, "Walking results"): every case meets every
+# target since the swing re-timing, the load-gated weight transfer, the transfer QP and the
+# normal-force lookahead (control_config.py). A case that starts to fail gets a strict xfail
+# here with its measured reason, as (case, target): reason.
+KNOWN: dict[tuple[str, str], str] = {}
 
 _cache: dict = {}
 
