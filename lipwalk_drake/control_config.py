@@ -147,6 +147,12 @@ class SwingConfig:
     # 120 N pass all cases). 80 ms: less than one contact period past the landing.
     transfer_min_force: float = 100.0
     weight_transfer_max: float = 0.08
+    # ... the normal force taken as extrapolated this far ahead along its last change [s] [0:
+    # the measured value], so a force passing 100 N on its way down into the rebound's dip does
+    # not end the transfer. Off: after an 80 N forward push at E_des = 0.5 (171 N falling 25
+    # N/ms, to 67 N) 5-20 ms fixed the sliding there, but 110 N then slid 6.1 mm and 10-20 ms
+    # made 90 N slide.
+    transfer_force_horizon: float = 0.0
     # Landing guard [0: off]: while the swing foot's own horizontal progress sigma toward
     # X + L_des is past guard_start, it may not come below guard_height (1 - sigma) /
     # (1 - guard_start) [m]. A foot slowed down by the friction scaling then lands where it was

@@ -52,6 +52,7 @@ class Gait:
     weight_transfer: float  # s
     transfer_min_force: float  # N, 0 = off
     weight_transfer_max: float  # s
+    transfer_force_horizon: float  # s
     guard_height: float  # m, 0 = off
     guard_start: float
     retime: bool
@@ -146,6 +147,7 @@ def resolve(scenario) -> Gait:
         weight_transfer=0.0 if paper else sw.weight_transfer,
         transfer_min_force=0.0 if paper else sw.transfer_min_force,
         weight_transfer_max=sw.weight_transfer_max,
+        transfer_force_horizon=sw.transfer_force_horizon,
         guard_height=0.0 if paper else sw.guard_height,
         guard_start=sw.guard_start,
         retime=False if paper else sw.retime,

@@ -44,6 +44,7 @@ STATE_FIELDS = (
     "E_plan",  # orbit energy the current L_des was planned with [J/kg]
     "swing_lag",  # phase deficit delta of the swing curve, sigma = s - delta (swing.retime) [-]
     "transfer_hold",  # 1 while the weight transfer waits for the stance foot's load [-]
+    "stance_fz",  # the stance foot's measured normal force at the last tick [N]
     "swing_rate",  # its rate factor kappa in [0, 1], d sigma/dt = kappa ds/dt [-]
 )
 S = {name: i for i, name in enumerate(STATE_FIELDS)}
@@ -224,12 +225,17 @@ class LipFootPlacementPlanner(LeafSystem):
             L = g.lo * g.X if b <= 0.0 else min(max(b**0.5, g.lo * g.X), g.hi * g.X)
             s[S["L_des"]] = L
             s[S["E_plan"]] = e
-        if s[S["transfer_hold"]] > 0.0 and not switch:
-            since = context.get_time() - s[S["t_touchdown"]]
-            f = self._forces_in.Eval(context)
-            loaded = f[2 * int(s[S["stance"]]) + 1] >= g.transfer_min_force
-            if since >= g.weight_transfer_max or (since >= g.weight_transfer and loaded):
-                s[S["transfer_hold"]] = 0.0
+        if g.transfer_min_force > 0.0:
+            fz = self._forces_in.Eval(context)[2 * int(s[S["stance"]]) + 1]
+            if s[S["transfer_hold"]] > 0.0 and not switch:
+                since = context.get_time() - s[S["t_touchdown"]]
+                fz_ahead = fz
+                if g.transfer_force_horizon > 0.0:
+                    fz_ahead = fz + (fz - s[S["stance_fz"]]) * (g.transfer_force_horizon / self._dt)
+                loaded = min(fz, fz_ahead) >= g.transfer_min_force
+                if since >= g.weight_transfer_max or (since >= g.weight_transfer and loaded):
+                    s[S["transfer_hold"]] = 0.0
+            s[S["stance_fz"]] = fz
         if g.retime:
             # The swing source moves the curve with the COM's own velocity, so integrate that
             # (L / (m z0) also counts the swing leg's angular momentum).
