@@ -212,7 +212,8 @@ class ControllerConfig:
     # measurement is a tick old and the rigid pinned model cannot foresee the contact's own
     # rebound after a landing (after the forward push at E_des = 0.5 the normal force fell 15
     # N/ms, 640 -> 123 N, as the swing began, and the new stance foot slid at |Fx|/Fz = mu).
-    # 2 ms (two ticks); 1 and 4 ms gave the same result.
+    # 2 ms (two ticks); 1 ms let the 110 N forward push slide (|Fx|/Fz = mu), 4 ms the
+    # hydroelastic 100 N and the 110 N ones.
     normal_force_lookahead: float = 0.002
     # Likewise scale the swing part down whenever a predicted torque would pass torque_limit
     # [False], so the saturation does not distort the posture tasks.
