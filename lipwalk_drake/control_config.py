@@ -139,6 +139,20 @@ class SwingConfig:
     # this long while the new stance leg takes the load. 30 ms: ~1/3 of the contact period
     # 2 pi sqrt(m/k) = 88 ms, enough to unload the trailing foot without a jerk.
     weight_transfer: float = 0.03
+    # ... and beyond it, up to weight_transfer_max [s], until the new stance foot's measured
+    # normal force is back above transfer_min_force [N] [0: a fixed weight_transfer]. A hard
+    # landing (after the forward push at E_des = 0.5, hydroelastic: 1068 N) rebounds to ~44 N
+    # about 30 ms later; a swing started in that dip slid the barely loaded stance foot
+    # (|Fx|/Fz = mu). 100 N: ~1/4 of the weight (150 and 200 N still slid in that case; 80 and
+    # 120 N pass all cases). 80 ms: less than one contact period past the landing.
+    transfer_min_force: float = 100.0
+    weight_transfer_max: float = 0.08
+    # ... the normal force taken as extrapolated this far ahead along its last change [s] [0:
+    # the measured value], so a force passing 100 N on its way down into the rebound's dip does
+    # not end the transfer. Off: after an 80 N forward push at E_des = 0.5 (171 N falling 25
+    # N/ms, to 67 N) 5-20 ms fixed the sliding there, but 110 N then slid 6.1 mm and 10-20 ms
+    # made 90 N slide.
+    transfer_force_horizon: float = 0.0
     # Landing guard [0: off]: while the swing foot's own horizontal progress sigma toward
     # X + L_des is past guard_start, it may not come below guard_height (1 - sigma) /
     # (1 - guard_start) [m]. A foot slowed down by the friction scaling then lands where it was
@@ -146,6 +160,20 @@ class SwingConfig:
     # stance foot several cm after pushes). 1 cm over the last 20 % of the swing.
     guard_height: float = 0.01
     guard_start: float = 0.8
+    # Re-time the swing against the foot's actual progress [False: the swing curve's phase is
+    # the LIP point's s]. True: the curve (both rows) follows sigma = s - delta; the planner
+    # integrates the phase deficit delta at the rate (1 - kappa) ds/dt, kappa = 1 - (lag -
+    # retime_lag) / retime_span clamped to [0, 1], lag the swing foot's horizontal shortfall
+    # behind the curve at sigma [m], and a touchdown counts once x - delta (L' + X_step), not
+    # x, is past touchdown_min_ratio X_step. A foot held back (by the friction scaling, the
+    # weight transfer) is then not asked to catch up: after the forward push at E_des = 0.5 it
+    # lagged 18 cm and its catch-up at 3 m/s loaded the stance foot past the friction cone
+    # and the torque limit (4.4 mm slip). Only lags beyond 8 cm re-time (a normal step lags
+    # less, so it is unchanged); 4 cm more stop the curve. Sensitive: 0.07 or 0.09 m let the
+    # 90-110 N forward pushes slide or fall again.
+    retime: bool = True
+    retime_lag: float = 0.08
+    retime_span: float = 0.04
 
 
 @dc.dataclass
@@ -179,6 +207,14 @@ class ControllerConfig:
     # the predicted stance-foot |Fx| would pass friction_margin * mu * Fz [0: off]. 0.92 (0.37
     # at mu = 0.4): a margin under mu for model error and the contact's compliance.
     friction_margin: float = 0.92
+    # Bound the friction cone of the swing scaling also by the measured normal force
+    # extrapolated this far ahead along its last change [s] [0: the last measured value]. The
+    # measurement is a tick old and the rigid pinned model cannot foresee the contact's own
+    # rebound after a landing (after the forward push at E_des = 0.5 the normal force fell 15
+    # N/ms, 640 -> 123 N, as the swing began, and the new stance foot slid at |Fx|/Fz = mu).
+    # 2 ms (two ticks); 1 ms let the 110 N forward push slide (|Fx|/Fz = mu), 4 ms the
+    # hydroelastic 100 N and the 110 N ones.
+    normal_force_lookahead: float = 0.002
     # Likewise scale the swing part down whenever a predicted torque would pass torque_limit
     # [False], so the saturation does not distort the posture tasks.
     torque_scaling: bool = True
@@ -189,3 +225,25 @@ class ControllerConfig:
     # coasts) instead of the phase-coupled row, which still drags the foot along with the LIP
     # point at beta = 0 [False]. Off: it fell after the forward push at E_des = 0.5.
     coast_swing: bool = False
+    # How the commanded task acceleration is made feasible ["beta": scale the swing row(s) by
+    # beta in [0, 1], see friction_margin]. "qp": the whole task acceleration r (all four rows,
+    # the phase-coupled swing terms included) is replaced by the feasible one nearest to the
+    # command in the weighted norm qp_weights, subject to the same friction margin and torque
+    # limit (tau and lambda are affine in r; a 4-variable QP solved by a small active set). At
+    # beta = 0 the swing rows' unscaled part alone predicted |Fx|/Fz of 0.4-1.5 and torques past
+    # the limit after the forward push at E_des = 0.5, which beta cannot remove. "beta_qp":
+    # beta, and the "qp" from the beta = 0 command when that is itself infeasible. Both fell
+    # after the forward push at E_des = 0.5 (3.1-3.7 s, for several qp_weights): relaxing the
+    # posture and swing-height rows costs more than the friction it buys.
+    feasibility: str = "beta"
+    # During the weight-transfer time, once the trailing foot has left the ground (its normal
+    # force < 1 N) and the command is infeasible, use the nearest feasible whole task
+    # acceleration (the "qp" feasibility) [False: no friction or torque check in the
+    # transfer]. After the forward push at E_des = 0.5 the landing impact's rebound took the new
+    # stance foot's normal force from 640 to 123 N inside the transfer while the COM-height
+    # task, seeing the COM pushed up, asked for a downward acceleration: the foot slid.
+    transfer_qp: bool = True
+    # Weights of [theta, height, x_swing, y_swing] deviations in the "qp" feasibility and
+    # transfer_qp [-] (larger: kept closer to the command). Posture rows stiff, the horizontal
+    # swing gives way first, then the swing height.
+    qp_weights: list[float] = dc.field(default_factory=lambda: [100.0, 100.0, 1.0, 10.0])

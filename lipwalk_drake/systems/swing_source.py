@@ -5,7 +5,9 @@ y_swing]; y_height is the hip height (eq 20) or, with ``controller.height_task =
 COM height. The swing targets are functions of the LIP point's horizontal position x in S
 (the hip in the paper), and their time derivatives follow by the chain rule with xdot and the
 LIP's xddot = g x / z0. The slopes dP/dx and d2P/dx2 are output as well, for a controller that
-tracks y = P - P_des(x(q)) (virtual constraints).
+tracks y = P - P_des(x(q)) (virtual constraints). With ``swing.retime`` the curves follow the
+re-timed phase sigma = s - delta of the planner (x - delta (X_step - x_start), moving at kappa
+xdot), and their slopes scale with kappa and kappa^2.
 """
 
 from __future__ import annotations
@@ -104,10 +106,20 @@ class SwingTrajectorySource(LeafSystem):
         p = self._plan_in.Eval(context)
         x, xd = self.phase_state(xs[:7], xs[7:], p[S["foot_x_W"]])
         xdd = g.g * x / g.z0  # LIP, eq (2)
+        kap = 1.0
+        if g.retime:
+            # The curve follows the planner's swing phase sigma: x_v = x_start + sigma span,
+            # moving at kappa times the LIP point (d/dx of the targets scale with kappa).
+            kap = p[S["swing_rate"]]
+            if kap < 1.0 or p[S["swing_lag"]] != 0.0:
+                x = x - p[S["swing_lag"]] * (p[S["X_step"]] - p[S["x_start_S"]])
+                xd, xdd = kap * xd, kap * xdd
         r = np.zeros(NTARGETS)
         r[1] = g.height_target
         t_since = context.get_time() - p[S["t_touchdown"]]
-        if p[S["t_touchdown"]] >= 0.0 and t_since < g.weight_transfer:
+        if (p[S["t_touchdown"]] >= 0.0 and t_since < g.weight_transfer) or p[
+            S["transfer_hold"]
+        ] > 0.0:
             r[2], r[3] = p[S["swing_x0_S"]], p[S["swing_y0_S"]]
         else:
             if g.shape == "paper":
@@ -134,8 +146,8 @@ class SwingTrajectorySource(LeafSystem):
             r[2], r[3] = xw, yw
             r[6], r[7] = xw1 * xd, yw1 * xd
             r[10], r[11] = xw2 * xd * xd + xw1 * xdd, yw2 * xd * xd + yw1 * xdd
-            r[14], r[15] = xw1, yw1
-            r[18], r[19] = xw2, yw2
+            r[14], r[15] = xw1 * kap, yw1 * kap
+            r[18], r[19] = xw2 * kap * kap, yw2 * kap * kap
             if g.guard_height > 0.0 and g.shape == "smooth" and x < p[S["X_step"]]:
                 st = int(p[S["stance"]])
                 feet = model.foot_points(xs[:7])
