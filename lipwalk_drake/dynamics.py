@@ -41,6 +41,7 @@ PAPER_TO_ACTUATOR = np.array([1, 0, 2, 3])
 #: index of the unactuated paper coordinate (torso pitch theta).
 UNACTUATED = 4
 _FOOT_OFFSET = np.array([[0.0], [0.0], [-model.LINK_LENGTH]])  # foot point in the shank frame
+_PITCH_Z = [model.Q_PITCH, model.Q_Z]  # rows of T that are the task rows theta, y_hip
 
 
 def paper_from_plant(x: np.ndarray) -> np.ndarray:
@@ -145,45 +146,48 @@ class PinnedStanceDynamics:
         by the one the pinned foot implies. ``dynamics=False`` skips M, C v and G.
         """
         t = out if out is not None else PinnedTerms()
-        plant, ctx = self._plant, self._ctx
-        sw = 1 - stance
+        plant, ctx, world, kV = self._plant, self._ctx, self._world, self._kV
+        f_st, f_sw = self._foot_frames[stance], self._foot_frames[1 - stance]
         plant.SetPositions(ctx, q)
-        # Velocity map at q (independent of v).
-        J_st = self.foot_jacobian(stance)
+        # Velocity map at q (independent of v): rows x, z = minus the stance foot's Jacobian.
+        J_st = plant.CalcJacobianTranslationalVelocity(ctx, kV, f_st, _FOOT_OFFSET, world, world)
         T = self._T.copy()
-        T[0:2, :] = -J_st[:, PAPER_TO_PLANT]
-        qd = np.asarray(v)[PAPER_TO_PLANT]
+        T[0:2] = -J_st[0::2].take(PAPER_TO_PLANT, axis=1)
+        qd = np.asarray(v).take(PAPER_TO_PLANT)
         vc = T @ qd
         plant.SetVelocities(ctx, vc)
-        b_st = self.foot_bias(stance)
+        b_st = plant.CalcBiasTranslationalAcceleration(ctx, kV, f_st, _FOOT_OFFSET, world, world)
         Tdv = np.zeros(7)
-        Tdv[0:2] = -b_st
-        p_st = self.foot_position(stance)
-        p_sw = self.foot_position(sw)
-        J_sw = self.foot_jacobian(sw)
-        b_sw = self.foot_bias(sw)
-        # Task map (eq 19) in S.
-        P = np.array(
-            [q[model.Q_PITCH], q[model.Q_Z] - p_st[1], p_sw[0] - p_st[0], p_sw[1] - p_st[1]]
-        )
+        Tdv[0] = -b_st[0, 0]
+        Tdv[1] = -b_st[2, 0]
+        p_st = plant.CalcPointsPositions(ctx, f_st, _FOOT_OFFSET, world)
+        p_sw = plant.CalcPointsPositions(ctx, f_sw, _FOOT_OFFSET, world)
+        J_sw = plant.CalcJacobianTranslationalVelocity(ctx, kV, f_sw, _FOOT_OFFSET, world, world)[
+            0::2
+        ]
+        b_sw = plant.CalcBiasTranslationalAcceleration(ctx, kV, f_sw, _FOOT_OFFSET, world, world)
+        # Task map (eq 19) in S (Python floats: the same IEEE operations, fewer numpy calls).
+        (x_st,), _, (z_st,) = p_st.tolist()
+        (x_sw,), _, (z_sw,) = p_sw.tolist()
+        P = np.array([q[model.Q_PITCH], q[model.Q_Z] - z_st, x_sw - x_st, z_sw - z_st])
         J = np.empty((4, 5))
-        J[0] = T[model.Q_PITCH]
-        J[1] = T[model.Q_Z]
+        J[0:2] = T[_PITCH_Z]
         J[2:4] = J_sw @ T
         # Pdd = J_P vdot + Jdot_P v with vdot = T qdd + Tdv, J_P rows relative to the stance foot.
         # The stance foot's own acceleration J_st vdot + b_st is zero under the constraint, so
         # the rows reduce to those of the hip height and the swing foot point.
-        Jdv = np.array([0.0, Tdv[model.Q_Z], 0.0, 0.0])
-        Jdv[2:4] = J_sw @ Tdv + b_sw
+        jx, jz = (J_sw @ Tdv).tolist()
+        Jdv = np.array([0.0, Tdv[model.Q_Z], jx + b_sw[0, 0], jz + b_sw[2, 0]])
         t.P, t.J, t.Jdv, t.T, t.Tdv, t.v, t.qd, t.stance = P, J, Jdv, T, Tdv, vc, qd, stance
         if dynamics:
             Mf = plant.CalcMassMatrix(ctx)
             Cvf = plant.CalcBiasTerm(ctx)
             tg = plant.CalcGravityGeneralizedForces(ctx)
-            TtM = T.T @ Mf
+            Tt = T.T
+            TtM = Tt @ Mf
             t.M = TtM @ T
-            t.Cv = TtM @ Tdv + T.T @ Cvf
-            t.G = -(T.T @ tg)
+            t.Cv = TtM @ Tdv + Tt @ Cvf
+            t.G = -(Tt @ tg)
             t.M_full, t.Cv_full, t.tau_g_full = Mf, Cvf, tg
         return t
 
