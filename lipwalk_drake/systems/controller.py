@@ -55,6 +55,7 @@ from lipwalk_drake.systems.planner import NSTATE, S
 
 _MINORS = np.array([[j for j in range(5) if j != i] for i in range(5)])
 _SIGNS = np.array([1.0, -1.0, 1.0, -1.0, 1.0])
+_ACTUATOR_ORDER = tuple(PAPER_TO_ACTUATOR.tolist())
 
 
 try:  # numpy's private LAPACK ufuncs (what np.linalg.solve / det call), if this numpy has them
@@ -161,6 +162,7 @@ class TaskSpaceController(LeafSystem):
         self._terms = PinnedTerms()
         self._kp = np.array(gait.kp)
         self._kd = np.array(gait.kd)
+        self._kp_l, self._kd_l = list(gait.kp), list(gait.kd)
         self._lim = gait.torque_limit
         self._use_com = gait.height_task == "com" or (
             gait.lip_point == "com" and gait.phase_in_jacobian
@@ -203,7 +205,10 @@ class TaskSpaceController(LeafSystem):
         ]
         return c[0::2], Jc @ t.T, Jc @ t.Tdv + bc
 
-    def _torques(self, context: Context) -> np.ndarray:
+    def _torques(self, context: Context) -> list[float]:
+        # 4- and 5-vectors are Python lists of floats where only element-wise arithmetic is
+        # done (the same IEEE operations in the same order as on numpy arrays, with far fewer
+        # numpy calls per tick); matrix products stay numpy.
         g = self._g
         xs = self._state_in.Eval(context)
         plan = self._plan_in.Eval(context)
@@ -211,43 +216,47 @@ class TaskSpaceController(LeafSystem):
         q, v = xs[:7], xs[7:]
         stance = int(plan[S["stance"]])
         t = self._dyn.compute(q, v, stance, self._terms)
-        P, J, Jdv, qd = t.P.copy(), t.J.copy(), t.Jdv.copy(), t.qd
-        pd, vd, ad = tgt[0:4], tgt[4:8], tgt[8:12]
+        P, J, Jdv, qd = t.P.tolist(), t.J.copy(), t.Jdv.tolist(), t.qd
+        tgt_l = tgt.tolist()
+        pd, vd, ad = tgt_l[0:4], tgt_l[4:8], tgt_l[8:12]
         foot_z = q[model.Q_Z] - P[1]
         if self._use_com:
             c, Jc, bc = self._com_rows(t)
             if g.height_task == "com":
                 P[1], J[1], Jdv[1] = c[1] - foot_z, Jc[1], bc[1]
         if g.mode == "paper":
-            return self._paper(t, P, J, Jdv, qd, pd, vd, ad)
+            return self._paper(t, np.array(P), J, np.array(Jdv), qd, tgt[0:4], tgt[4:8], tgt[8:12])
+        kp, kd = self._kp_l, self._kd_l
+        e = [a - b for a, b in zip(P, pd)]
         if g.phase_in_jacobian:
             if g.lip_point == "com":
                 Jx, Jdvx = Jc[0], bc[0]
             else:
                 Jx, Jdvx = t.T[model.Q_X], t.Tdv[model.Q_X]
-            d1, d2 = tgt[12:16], tgt[16:20]
+            d1, d2 = tgt_l[12:16], tgt_l[16:20]
             xd = Jx @ qd
-            J = J - d1[:, None] * Jx  # np.outer(d1, Jx)
+            J = J - tgt[12:16, None] * Jx  # np.outer(d1, Jx)
             guard = self._guard_in.Eval(context) if self._guard_in.HasValue(context) else (0.0, 0.0)
             if guard[0] != 0.0:  # landing guard: the y_sw target depends on x_sw(q)
                 xsd = t.J[2] @ qd
                 J[3] -= guard[0] * t.J[2]
                 Jdv[3] -= guard[1] * xsd * xsd + guard[0] * t.Jdv[2]
-            e = P - pd
             # pd already is P_des(x); the slope terms replace vd, ad.
-            ed = J @ qd
-            Jdv = Jdv - d2 * (xd * xd) - d1 * Jdvx
-            cmd = -self._kp * e - self._kd * ed - Jdv
+            ed = (J @ qd).tolist()
+            xx = xd * xd
+            cmd = [
+                -kp[i] * e[i] - kd[i] * ed[i] - (Jdv[i] - d2[i] * xx - d1[i] * Jdvx)
+                for i in range(4)
+            ]
         else:
-            e = P - pd
-            ed = J @ qd - vd
-            cmd = ad - self._kp * e - self._kd * ed - Jdv
+            ed = (J @ qd).tolist()
+            cmd = [ad[i] - kp[i] * e[i] - kd[i] * (ed[i] - vd[i]) - Jdv[i] for i in range(4)]
         # Split the command into the swing row(s) (b), scaled by beta, and the rest (a).
-        ra = cmd.copy()
+        ra = list(cmd)
         ra[2] = 0.0
         if g.scale_vertical:
             ra[3] = 0.0
-        rb = cmd - ra
+        rb = [c_ - a_ for c_, a_ in zip(cmd, ra)]
         in_transfer = (
             plan[S["t_touchdown"]] >= 0.0
             and context.get_time() - plan[S["t_touchdown"]] < g.weight_transfer
@@ -274,10 +283,10 @@ class TaskSpaceController(LeafSystem):
             # x_sw_ddot = beta (Pdd_des,x - kp e - kd edot) with Pdd_des,x from x_ddot = g x/z0.
             J2 = J.copy()
             J2[2] = t.J[2]
-            ra2 = ra.copy()
+            ra2 = list(ra)
             ra2[2] = -t.Jdv[2]
-            rb2 = np.zeros(4)
-            rb2[2] = tgt[10] - self._kp[2] * e[2] - self._kd[2] * (t.J[2] @ qd - tgt[6])
+            rb2 = [0.0] * 4
+            rb2[2] = tgt[10] - kp[2] * e[2] - kd[2] * (t.J[2] @ qd - tgt[6])
             f2 = self._family(t, J2, ra2, rb2)
             b2 = self._beta(*f2, fz_meas)
             ta, tb, la, lb = f2
@@ -285,13 +294,13 @@ class TaskSpaceController(LeafSystem):
         if g.feasibility == "beta_qp" and not in_transfer and beta <= 0.0:
             # beta = 0 may itself be infeasible (the unscaled rows alone): then the nearest
             # feasible whole task acceleration to the beta = 0 command.
-            r0 = ra + 0.0 * rb
+            r0 = [a + 0.0 * b for a, b in zip(ra, rb)]
             if self._infeasible(ta, la, fz_meas):
                 tau = self._qp(t, J, r0, fz_meas, False)
                 self._diag[0] = -1.0
                 return tau
-        tau = ta + beta * tb
-        lam = la + beta * lb
+        tau = [a + beta * b for a, b in zip(ta.tolist(), tb.tolist())]
+        lam = [a + beta * b for a, b in zip(la.tolist(), lb.tolist())]
         self._diag[:] = (beta, lam[0], lam[1], tau[UNACTUATED])
         return tau[:4]
 
@@ -337,26 +346,28 @@ class TaskSpaceController(LeafSystem):
         self._diag[:] = (flag, lc[0], lc[1], tc[UNACTUATED])
         return tc[:4]
 
-    def _family(self, t: PinnedTerms, J: np.ndarray, ra: np.ndarray, rb: np.ndarray):
+    def _family(self, t: PinnedTerms, J: np.ndarray, ra, rb):
         """Torques and ground force affine in beta: (tau_a, tau_b, lambda_a, lambda_b).
 
         qdd = J# (ra + beta rb) (+ the null-space term that balances the unactuated row),
         tau = M qdd + C qdot + G (paper order, 5 rows; the 5th is the residual).
         """
+        multi = isinstance(rb, np.ndarray) and rb.ndim > 1  # rb: the QP's unit directions
         A = J @ J.T
-        sol = _solve(A, np.array((ra, rb)).T if rb.ndim == 1 else np.column_stack((ra, rb)))
+        sol = _solve(A, np.column_stack((ra, rb)) if multi else np.array((ra, rb)).T)
         qa = J.T @ sol[:, 0]
-        qb = J.T @ sol[:, 1] if rb.ndim == 1 else J.T @ sol[:, 1:]
+        qb = J.T @ sol[:, 1:] if multi else J.T @ sol[:, 1]
         h = t.Cv + t.G
         M = t.M
         if self._g.null_space:
             n = null_vector(J)
-            m5n = M[UNACTUATED] @ n
-            qa = qa - ((M[UNACTUATED] @ qa + h[UNACTUATED]) / m5n) * n
-            if rb.ndim > 1:  # several columns (the QP's unit directions)
-                qb = qb - np.multiply.outer(n, M[UNACTUATED] @ qb / m5n)
+            M5 = M[UNACTUATED]
+            m5n = M5 @ n
+            qa = qa - ((M5 @ qa + h[UNACTUATED]) / m5n) * n
+            if multi:  # several columns (the QP's unit directions)
+                qb = qb - np.multiply.outer(n, M5 @ qb / m5n)
             else:
-                qb = qb - ((M[UNACTUATED] @ qb) / m5n) * n
+                qb = qb - ((M5 @ qb) / m5n) * n
         ta = M @ qa + h
         tb = M @ qb
         la = self._dyn.ground_force(t, qa)
@@ -427,8 +438,8 @@ class TaskSpaceController(LeafSystem):
 
     def _calc(self, context: Context, out: BasicVector) -> None:
         tau = self._torques(context)
-        u = np.minimum(np.maximum(tau[PAPER_TO_ACTUATOR], -self._lim), self._lim)  # np.clip
-        out.SetFromVector(u)
+        lim = self._lim
+        out.SetFromVector(np.array([min(max(tau[k], -lim), lim) for k in _ACTUATOR_ORDER]))
 
     def _calc_diag(self, context: Context, out: BasicVector) -> None:
         self._torques(context)
