@@ -123,12 +123,11 @@ def leg_foot_offset(pitch: float, hip: float, knee: float) -> tuple[float, float
 
 def foot_points(q: np.ndarray) -> np.ndarray:
     """World (x, z) of both foot points [m] as a (2, 2) array indexed [RIGHT/LEFT, x/z]."""
-    out = np.empty((2, 2))
-    for leg, (ih, ik) in enumerate(LEG_Q):
-        dx, dz = leg_foot_offset(q[Q_PITCH], q[ih], q[ik])
-        out[leg, 0] = q[Q_X] + dx
-        out[leg, 1] = q[Q_Z] + dz
-    return out
+    q = q.tolist() if isinstance(q, np.ndarray) else q  # Python floats: the same arithmetic
+    x, z, pitch = q[Q_X], q[Q_Z], q[Q_PITCH]
+    rdx, rdz = leg_foot_offset(pitch, q[Q_RHIP], q[Q_RKNEE])
+    ldx, ldz = leg_foot_offset(pitch, q[Q_LHIP], q[Q_LKNEE])
+    return np.array([[x + rdx, z + rdz], [x + ldx, z + ldz]])
 
 
 def com_position(q: np.ndarray) -> tuple[float, float]:

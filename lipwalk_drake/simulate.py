@@ -92,12 +92,14 @@ class _Progress:
 
 def _fall_check(q: np.ndarray, v: np.ndarray, scenario: Scenario) -> str | None:
     # One scalar test: a NaN or inf anywhere makes the sum non-finite (inf - inf is NaN).
-    if not math.isfinite(float(q.sum()) + float(v.sum())):
+    # Python floats (sum of a list): fewer numpy calls in the 1 kHz monitor.
+    ql = q.tolist()
+    if not math.isfinite(sum(ql) + sum(v.tolist())):
         return "non_finite_state"
-    feet = model.foot_points(q)
-    if q[model.Q_Z] - min(feet[0, 1], feet[1, 1]) < scenario.fall.min_hip_height:
+    feet = model.foot_points(ql)
+    if ql[model.Q_Z] - min(feet[0, 1], feet[1, 1]) < scenario.fall.min_hip_height:
         return "hip_too_low"
-    if abs(q[model.Q_PITCH]) > scenario.fall.max_pitch:
+    if abs(ql[model.Q_PITCH]) > scenario.fall.max_pitch:
         return "torso_pitch"
     return None
 
