@@ -56,37 +56,38 @@ class FootContactForceReporter(LeafSystem):
 
     def _calc_forces(self, context: Context, out: AbstractValue) -> None:
         results: ContactResults = self._results_port.Eval(context)
-        f = np.zeros(5)  # right fx, right fz, left fx, left fz, other count
+        # right fx, right fz, left fx, left fz, other count (Python floats: the same sums)
+        f = [0.0, 0.0, 0.0, 0.0, 0.0]
         body_leg = self._body_leg
         for i in range(results.num_point_pair_contacts()):
             info = results.point_pair_contact_info(i)
-            force_on_b = info.contact_force()
+            fx, _, fz = info.contact_force().tolist()  # force on body B
             leg_b = body_leg.get(info.bodyB_index())
             leg_a = body_leg.get(info.bodyA_index())
             if leg_b is not None and leg_a is None:
-                f[2 * leg_b] += force_on_b[0]
-                f[2 * leg_b + 1] += force_on_b[2]
+                f[2 * leg_b] += fx
+                f[2 * leg_b + 1] += fz
             elif leg_a is not None and leg_b is None:
-                f[2 * leg_a] -= force_on_b[0]
-                f[2 * leg_a + 1] -= force_on_b[2]
+                f[2 * leg_a] -= fx
+                f[2 * leg_a + 1] -= fz
             else:
                 f[4] += 1
         geometry_leg = self._geometry_leg
         for i in range(results.num_hydroelastic_contacts()):
             info = results.hydroelastic_contact_info(i)
             surface = info.contact_surface()
-            force_on_a = info.F_Ac_W().translational()  # A carries geometry M
+            fx, _, fz = info.F_Ac_W().translational().tolist()  # A carries geometry M
             leg_m = geometry_leg.get(surface.id_M())
             leg_n = geometry_leg.get(surface.id_N())
             if leg_m is not None and leg_n is None:
-                f[2 * leg_m] += force_on_a[0]
-                f[2 * leg_m + 1] += force_on_a[2]
+                f[2 * leg_m] += fx
+                f[2 * leg_m + 1] += fz
             elif leg_n is not None and leg_m is None:
-                f[2 * leg_n] -= force_on_a[0]
-                f[2 * leg_n + 1] -= force_on_a[2]
+                f[2 * leg_n] -= fx
+                f[2 * leg_n + 1] -= fz
             else:
                 f[4] += 1
-        out.set_value(f)
+        out.set_value(np.array(f))
 
     def _calc_foot_forces(self, context: Context, output: BasicVector) -> None:
         output.SetFromVector(self._cache.Eval(context)[:4])
