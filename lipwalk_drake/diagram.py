@@ -268,9 +268,10 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> BuiltDi
     planner = systems.get("lip_planner")
     if planner is not None:
         # The whole planner state (a C++ state port: no Python call per sample) gives the stance
-        # leg and the step lengths; the orbit energy is computed.
-        for name in ("planner_state", "orbit_energy"):
-            log(name, planner.GetOutputPort(name))
+        # leg and the step lengths; the planner's orbit energy is computed from the logs
+        # afterwards (LipFootPlacementPlanner.energy_series: the orbit_energy port's own
+        # computation, so the same values without a Python output call per tick).
+        log("planner_state", planner.GetOutputPort("planner_state"))
 
     visualizer = None
     if meshcat is None and scenario.output.meshcat:

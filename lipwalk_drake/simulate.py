@@ -196,6 +196,11 @@ def collect_arrays(built: BuiltDiagram, root_context) -> dict[str, np.ndarray]:
     stance = np.where(np.isnan(stance_raw), model.RIGHT, stance_raw).astype(np.int8)
     stance_foot_x = feet[np.arange(n), stance, 0]
     height = built.scenario.planner.height
+    planner = built.systems.get("lip_planner")
+    if planner is None or "planner_state" not in logs or len(logs["planner_state"].data().T) < n:
+        planner_energy = np.full(n, np.nan)
+    else:  # the planner's orbit_energy output at each sample, from the logged states
+        planner_energy = planner.energy_series(x, plan)
     energy = np.array(
         [
             lip.orbit_energy(q[i, model.Q_X] - stance_foot_x[i], v[i, model.Q_X], height)
@@ -218,7 +223,7 @@ def collect_arrays(built: BuiltDiagram, root_context) -> dict[str, np.ndarray]:
         "stance_foot_x": stance_foot_x,
         "step_lengths": plan[:, [S["L_prev"], S["L_des"]]],
         "orbit_energy": energy,
-        "planner_energy": data("orbit_energy", 1)[:, 0],
+        "planner_energy": planner_energy,
         "_other_contacts": data("other_contacts", 1)[:, 0],
     }
 

@@ -172,11 +172,20 @@ class LipFootPlacementPlanner(LeafSystem):
         out.SetAtIndex(0, s[S["L_prev"]])
         out.SetAtIndex(1, s[S["L_des"]])
 
+    def energy(self, q: np.ndarray, v: np.ndarray, s: np.ndarray) -> float:
+        """Orbit energy (eq 3) of the LIP point about planner state ``s``'s stance foot at
+        plant positions ``q`` and velocities ``v`` [J/kg] (the ``orbit_energy`` output)."""
+        x, xd = self._lip(q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
+        return lip.orbit_energy(x, xd, self._gait.z0, self._gait.g)
+
+    def energy_series(self, x: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """:meth:`energy` of each row of logged plant states ``x`` (N, 14) and planner states
+        ``s`` (N, NSTATE): the same computation as the output port, after the simulation."""
+        return np.array([self.energy(xi[:7], xi[7:], si) for xi, si in zip(x, s)])
+
     def _calc_energy(self, context: Context, out: BasicVector) -> None:
-        s = context.get_discrete_state(0).value()
         xs = self._state_in.Eval(context)
-        x, xd = self._lip(xs[:7], xs[7:], s[S["foot_x_W"]], s[S["foot_z_W"]])
-        out.SetAtIndex(0, lip.orbit_energy(x, xd, self._gait.z0, self._gait.g))
+        out.SetAtIndex(0, self.energy(xs[:7], xs[7:], context.get_discrete_state(0).value()))
 
     def _update(self, context: Context, discrete: DiscreteValues) -> None:
         g = self._gait
