@@ -103,7 +103,8 @@ class SwingTrajectorySource(LeafSystem):
     def _calc(self, context: Context, out: AbstractValue) -> None:
         g = self._gait
         xs = self._state_in.Eval(context)
-        p = self._plan_in.Eval(context)
+        # Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
+        p = self._plan_in.Eval(context).tolist()
         x, xd = self.phase_state(xs[:7], xs[7:], p[S["foot_x_W"]])
         xdd = g.g * x / g.z0  # LIP, eq (2)
         kap = 1.0
@@ -114,7 +115,7 @@ class SwingTrajectorySource(LeafSystem):
             if kap < 1.0 or p[S["swing_lag"]] != 0.0:
                 x = x - p[S["swing_lag"]] * (p[S["X_step"]] - p[S["x_start_S"]])
                 xd, xdd = kap * xd, kap * xdd
-        r = np.zeros(NTARGETS)
+        r = [0.0] * NTARGETS
         r[1] = g.height_target
         t_since = context.get_time() - p[S["t_touchdown"]]
         if (p[S["t_touchdown"]] >= 0.0 and t_since < g.weight_transfer) or p[
@@ -157,4 +158,4 @@ class SwingTrajectorySource(LeafSystem):
                 if yg > yw:
                     r[3], r[7], r[11], r[15], r[19] = yg, 0.0, 0.0, 0.0, 0.0
                     r[20] = kg
-        out.set_value(r)
+        out.set_value(np.array(r))
