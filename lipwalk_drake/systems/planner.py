@@ -189,7 +189,8 @@ class LipFootPlacementPlanner(LeafSystem):
 
     def _update(self, context: Context, discrete: DiscreteValues) -> None:
         g = self._gait
-        s = context.get_discrete_state(0).value().copy()
+        # The state as Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
+        s = context.get_discrete_state(0).value().tolist()
         xs = self._state_in.Eval(context)
         q, v = xs[:7], xs[7:]
         stance = int(s[S["stance"]])
@@ -252,10 +253,10 @@ class LipFootPlacementPlanner(LeafSystem):
                 self._lip(q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
                 xd = self._lip.com_velocity_x()
             self._advance_swing_phase(s, q, x, xd, switch)
-        discrete.set_value(0, s)
+        discrete.set_value(0, np.array(s))
 
     def _advance_swing_phase(
-        self, s: np.ndarray, q: np.ndarray, x: float, xd: float, switch: bool
+        self, s: list[float], q: np.ndarray, x: float, xd: float, switch: bool
     ) -> None:
         """Integrate the swing curve's phase deficit delta over one tick (swing.retime)."""
         g = self._gait
