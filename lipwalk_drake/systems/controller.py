@@ -91,7 +91,7 @@ if _umath_linalg is None:
 
 def null_vector(J: np.ndarray) -> np.ndarray:
     """Null vector of a rank-4 (4, 5) matrix by cofactors (generalized cross product)."""
-    return _SIGNS * _det(J[:, _MINORS].transpose(1, 0, 2))
+    return _SIGNS * _det(J.take(_MINORS, axis=1).transpose(1, 0, 2))
 
 
 def _beta_limit(g0, g1) -> float:
