@@ -143,7 +143,8 @@ class TaskSpaceController(LeafSystem):
     Input ports:
         plant_state (14): plant q, v.
         planner_state (NSTATE): the planner's state vector (stance leg, stance foot, ...).
-        task_targets (20), landing_guard (2): the swing source's outputs.
+        targets (22): the swing source's ``targets`` output, task_targets (20) followed by
+            landing_guard (2).
         foot_forces_W (4): measured ground force on [right Fx, Fz, left Fx, Fz] [N], world
             (optional; bounds the friction cone of the swing scaling).
     Output ports:
@@ -171,14 +172,12 @@ class TaskSpaceController(LeafSystem):
         self._diag = np.zeros(4)
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._plan_in = self.DeclareVectorInputPort("planner_state", NSTATE)
-        self._tgt_in = self.DeclareVectorInputPort("task_targets", 20)
-        self._guard_in = self.DeclareVectorInputPort("landing_guard", 2)
+        self._tgt_in = self.DeclareVectorInputPort("targets", 22)
         self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
         deps = {
             self._state_in.ticket(),
             self._plan_in.ticket(),
             self._tgt_in.ticket(),
-            self._guard_in.ticket(),
             self._forces_in.ticket(),
         }
         self._fz_rate = gait.fz_lookahead > 0.0 and time_step > 0.0
@@ -236,7 +235,7 @@ class TaskSpaceController(LeafSystem):
             d1, d2 = tgt_l[12:16], tgt_l[16:20]
             xd = Jx @ qd
             J = J - tgt[12:16, None] * Jx  # np.outer(d1, Jx)
-            guard = self._guard_in.Eval(context) if self._guard_in.HasValue(context) else (0.0, 0.0)
+            guard = tgt_l[20:22]
             if guard[0] != 0.0:  # landing guard: the y_sw target depends on x_sw(q)
                 xsd = t.J[2] @ qd
                 J[3] -= guard[0] * t.J[2]

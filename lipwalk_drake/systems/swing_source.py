@@ -60,6 +60,8 @@ class SwingTrajectorySource(LeafSystem):
         landing_guard (2): [dy_sw_des/dx_sw, d2y_sw_des/dx_sw2] [-, 1/m], non-zero only while
             the landing guard holds the swing foot up: its height target then depends on the
             swing foot's own horizontal position x_sw.
+        targets (22): task_targets followed by landing_guard, computed in one Python call
+            (the controller's input; the two ports above share one cache entry).
     """
 
     def __init__(self, plant: MultibodyPlant, gait: Gait) -> None:
@@ -73,7 +75,16 @@ class SwingTrajectorySource(LeafSystem):
         deps = {self._state_in.ticket(), self._plan_in.ticket(), self.time_ticket()}
         self._cache = self.DeclareCacheEntry(
             "targets",
-            ValueProducer(allocate=AbstractValue.Make(np.zeros(NTARGETS)).Clone, calc=self._calc),
+            ValueProducer(
+                allocate=AbstractValue.Make(np.zeros(NTARGETS)).Clone,
+                calc=lambda c, o: o.set_value(self._targets(c)),
+            ),
+            prerequisites_of_calc=deps,
+        )
+        self.DeclareVectorOutputPort(
+            "targets",
+            NTARGETS,
+            lambda c, o: o.SetFromVector(self._targets(c)),
             prerequisites_of_calc=deps,
         )
         self.DeclareVectorOutputPort(
@@ -100,7 +111,8 @@ class SwingTrajectorySource(LeafSystem):
         cd = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
         return c[0] - foot_x, cd[0]
 
-    def _calc(self, context: Context, out: AbstractValue) -> None:
+    def _targets(self, context: Context) -> np.ndarray:
+        """task_targets (20) followed by landing_guard (2) at the context's inputs and time."""
         g = self._gait
         xs = self._state_in.Eval(context)
         # Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
@@ -158,4 +170,4 @@ class SwingTrajectorySource(LeafSystem):
                 if yg > yw:
                     r[3], r[7], r[11], r[15], r[19] = yg, 0.0, 0.0, 0.0, 0.0
                     r[20] = kg
-        out.set_value(np.array(r))
+        return np.array(r)

@@ -1,8 +1,8 @@
 """add_walking_controller: the paper's three systems (Fig. 1) closed around the plant.
 
 plant_state, foot_forces_W -> lip_planner -> planner_state
-plant_state, planner_state -> swing_trajectory -> task_targets
-plant_state, planner_state, task_targets, foot_forces_W -> task_space_controller
+plant_state, planner_state -> swing_trajectory -> targets (task targets, landing guard)
+plant_state, planner_state, targets, foot_forces_W -> task_space_controller
     -> actuation -> plant
 """
 
@@ -52,7 +52,6 @@ def add_walking_controller(
     builder.Connect(state, ctrl.GetInputPort("plant_state"))
     builder.Connect(foot_forces_port, ctrl.GetInputPort("foot_forces_W"))
     builder.Connect(planner.GetOutputPort("planner_state"), ctrl.GetInputPort("planner_state"))
-    builder.Connect(swing.GetOutputPort("task_targets"), ctrl.GetInputPort("task_targets"))
-    builder.Connect(swing.GetOutputPort("landing_guard"), ctrl.GetInputPort("landing_guard"))
+    builder.Connect(swing.GetOutputPort("targets"), ctrl.GetInputPort("targets"))
     builder.Connect(ctrl.GetOutputPort("actuation"), plant.get_actuation_input_port())
     return {planner.get_name(): planner, swing.get_name(): swing, ctrl.get_name(): ctrl}
