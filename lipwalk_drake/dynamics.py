@@ -41,7 +41,6 @@ PAPER_TO_ACTUATOR = np.array([1, 0, 2, 3])
 #: index of the unactuated paper coordinate (torso pitch theta).
 UNACTUATED = 4
 _FOOT_OFFSET = np.array([[0.0], [0.0], [-model.LINK_LENGTH]])  # foot point in the shank frame
-_PITCH_Z = [model.Q_PITCH, model.Q_Z]  # rows of T that are the task rows theta, y_hip
 
 
 def paper_from_plant(x: np.ndarray) -> np.ndarray:
@@ -171,7 +170,8 @@ class PinnedStanceDynamics:
         (x_sw,), _, (z_sw,) = p_sw.tolist()
         P = np.array([q[model.Q_PITCH], q[model.Q_Z] - z_st, x_sw - x_st, z_sw - z_st])
         J = np.empty((4, 5))
-        J[0:2] = T[_PITCH_Z]
+        J[0] = T[model.Q_PITCH]
+        J[1] = T[model.Q_Z]
         J[2:4] = J_sw @ T
         # Pdd = J_P vdot + Jdot_P v with vdot = T qdd + Tdv, J_P rows relative to the stance foot.
         # The stance foot's own acceleration J_st vdot + b_st is zero under the constraint, so
