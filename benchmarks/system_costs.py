@@ -2,7 +2,8 @@
 
 Each system gets a context of its own whose inputs are fixed to the values they had at t = 3 s
 of a real walk. One call = re-fixing one input (which invalidates the system's caches) and
-evaluating every output port and, for systems with a periodic discrete update, that update.
+evaluating every output port the diagram connects (to another system or a logger) and, for
+systems with a periodic discrete update, that update.
 The cost of re-fixing alone is measured the same way and subtracted.
 """
 
@@ -46,18 +47,23 @@ def _time(fn, n: int) -> float:
     return (time.perf_counter() - t0) / n * 1e6
 
 
-def _cost(system, root_context, n: int) -> float:
+def _connected_outputs(diagram, system) -> set[int]:
+    """Indices of ``system``'s output ports that the diagram connects (to a system or a log)."""
+    return {
+        out_index
+        for src, out_index in diagram.connection_map().values()
+        if src.get_name() == system.get_name()
+    }
+
+
+def _cost(system, root_context, n: int, connected: set[int]) -> float:
     """Microseconds per call of ``system`` with inputs fixed as in ``root_context``."""
     ctx, values = _fixed_context(system, root_context)
     k = next(i for i, v in enumerate(values) if v is not None)
     port, value = system.get_input_port(k), values[k]
-    # Every output the loop or the logs read; the controller's diagnostics port is for plots
-    # and replays only (evaluating it would count the torque computation twice).
-    outputs = [
-        system.get_output_port(i)
-        for i in range(system.num_output_ports())
-        if system.get_output_port(i).get_name() != "diagnostics"
-    ]
+    # Every output the loop or the logs read (the connected ones); e.g. the controller's
+    # diagnostics port is for plots and replays only.
+    outputs = [system.get_output_port(i) for i in sorted(connected)]
     has_update = system.num_discrete_state_groups() > 0
 
     def refix():
@@ -83,7 +89,12 @@ def system_costs(n: int = 2000) -> dict[str, float]:
     simulator = make_simulator(built)
     simulator.AdvanceTo(3.0)
     root = simulator.get_context()
-    return {name: _cost(built.systems[name], root, n) for name in SYSTEMS}
+    return {
+        name: _cost(
+            built.systems[name], root, n, _connected_outputs(built.diagram, built.systems[name])
+        )
+        for name in SYSTEMS
+    }
 
 
 if __name__ == "__main__":
