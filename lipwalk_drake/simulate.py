@@ -129,9 +129,8 @@ def run(
     fall: dict = {}
 
     def monitor(context) -> EventStatus:
-        q = plant.GetPositions(plant_context)
-        v = plant.GetVelocities(plant_context)
-        cause = _fall_check(q, v, scenario)
+        x = plant.GetPositionsAndVelocities(plant_context)
+        cause = _fall_check(x[: model.NQ], x[model.NQ :], scenario)
         t = context.get_time()
         bar.update(t)
         if cause is not None and not fall:
