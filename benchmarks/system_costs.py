@@ -40,11 +40,13 @@ def _fixed_context(system, root_context):
 
 
 def _time(fn, n: int) -> float:
+    # CPU time of this thread: on a shared machine, time the process spends preempted is not
+    # counted (on an idle machine it equals the wall time).
     fn()
-    t0 = time.perf_counter()
+    t0 = time.thread_time()
     for _ in range(n):
         fn()
-    return (time.perf_counter() - t0) / n * 1e6
+    return (time.thread_time() - t0) / n * 1e6
 
 
 def _connected_outputs(diagram, system) -> set[int]:
