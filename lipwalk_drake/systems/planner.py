@@ -250,7 +250,8 @@ class LipFootPlacementPlanner(LeafSystem):
             # The swing source moves the curve with the COM's own velocity, so integrate that
             # (L / (m z0) also counts the swing leg's angular momentum).
             if g.lip_point == "com":
-                self._lip(q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
+                # The LIP state's private context already holds this tick's q, v (its last
+                # call above, at the same q, v), so the COM velocity needs no second set-up.
                 xd = self._lip.com_velocity_x()
             self._advance_swing_phase(s, q, x, xd, switch)
         discrete.set_value(0, np.array(s))
