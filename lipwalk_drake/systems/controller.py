@@ -210,7 +210,7 @@ class TaskSpaceController(LeafSystem):
         # numpy calls per tick); matrix products stay numpy.
         g = self._g
         xs = self._state_in.Eval(context)
-        plan = self._plan_in.Eval(context)
+        plan = self._plan_in.Eval(context).tolist()  # Python floats: the same values
         tgt = self._tgt_in.Eval(context)
         q, v = xs[:7], xs[7:]
         stance = int(plan[S["stance"]])
@@ -260,7 +260,9 @@ class TaskSpaceController(LeafSystem):
             plan[S["t_touchdown"]] >= 0.0
             and context.get_time() - plan[S["t_touchdown"]] < g.weight_transfer
         ) or plan[S["transfer_hold"]] > 0.0
-        forces = self._forces_in.Eval(context) if self._forces_in.HasValue(context) else None
+        forces = (
+            self._forces_in.Eval(context).tolist() if self._forces_in.HasValue(context) else None
+        )
         fz_meas = forces[2 * stance + 1] if forces is not None else np.inf
         if self._fz_rate and forces is not None:
             prev = context.get_discrete_state(0).value()[2 * stance + 1]
