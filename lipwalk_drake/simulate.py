@@ -92,12 +92,14 @@ class _Progress:
 
 def _fall_check(q: np.ndarray, v: np.ndarray, scenario: Scenario) -> str | None:
     # One scalar test: a NaN or inf anywhere makes the sum non-finite (inf - inf is NaN).
-    if not math.isfinite(float(q.sum()) + float(v.sum())):
+    # Python floats (sum of a list): fewer numpy calls in the 1 kHz monitor.
+    ql = q.tolist()
+    if not math.isfinite(sum(ql) + sum(v.tolist())):
         return "non_finite_state"
-    feet = model.foot_points(q)
-    if q[model.Q_Z] - min(feet[0, 1], feet[1, 1]) < scenario.fall.min_hip_height:
+    feet = model.foot_points(ql)
+    if ql[model.Q_Z] - min(feet[0, 1], feet[1, 1]) < scenario.fall.min_hip_height:
         return "hip_too_low"
-    if abs(q[model.Q_PITCH]) > scenario.fall.max_pitch:
+    if abs(ql[model.Q_PITCH]) > scenario.fall.max_pitch:
         return "torso_pitch"
     return None
 
@@ -127,9 +129,8 @@ def run(
     fall: dict = {}
 
     def monitor(context) -> EventStatus:
-        q = plant.GetPositions(plant_context)
-        v = plant.GetVelocities(plant_context)
-        cause = _fall_check(q, v, scenario)
+        x = plant.GetPositionsAndVelocities(plant_context)
+        cause = _fall_check(x[: model.NQ], x[model.NQ :], scenario)
         t = context.get_time()
         bar.update(t)
         if cause is not None and not fall:
@@ -194,6 +195,11 @@ def collect_arrays(built: BuiltDiagram, root_context) -> dict[str, np.ndarray]:
     stance = np.where(np.isnan(stance_raw), model.RIGHT, stance_raw).astype(np.int8)
     stance_foot_x = feet[np.arange(n), stance, 0]
     height = built.scenario.planner.height
+    planner = built.systems.get("lip_planner")
+    if planner is None or "planner_state" not in logs or len(logs["planner_state"].data().T) < n:
+        planner_energy = np.full(n, np.nan)
+    else:  # the planner's orbit_energy output at each sample, from the logged states
+        planner_energy = planner.energy_series(x, plan)
     energy = np.array(
         [
             lip.orbit_energy(q[i, model.Q_X] - stance_foot_x[i], v[i, model.Q_X], height)
@@ -216,7 +222,7 @@ def collect_arrays(built: BuiltDiagram, root_context) -> dict[str, np.ndarray]:
         "stance_foot_x": stance_foot_x,
         "step_lengths": plan[:, [S["L_prev"], S["L_des"]]],
         "orbit_energy": energy,
-        "planner_energy": data("orbit_energy", 1)[:, 0],
+        "planner_energy": planner_energy,
         "_other_contacts": data("other_contacts", 1)[:, 0],
     }
 

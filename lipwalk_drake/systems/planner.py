@@ -172,15 +172,25 @@ class LipFootPlacementPlanner(LeafSystem):
         out.SetAtIndex(0, s[S["L_prev"]])
         out.SetAtIndex(1, s[S["L_des"]])
 
+    def energy(self, q: np.ndarray, v: np.ndarray, s: np.ndarray) -> float:
+        """Orbit energy (eq 3) of the LIP point about planner state ``s``'s stance foot at
+        plant positions ``q`` and velocities ``v`` [J/kg] (the ``orbit_energy`` output)."""
+        x, xd = self._lip(q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
+        return lip.orbit_energy(x, xd, self._gait.z0, self._gait.g)
+
+    def energy_series(self, x: np.ndarray, s: np.ndarray) -> np.ndarray:
+        """:meth:`energy` of each row of logged plant states ``x`` (N, 14) and planner states
+        ``s`` (N, NSTATE): the same computation as the output port, after the simulation."""
+        return np.array([self.energy(xi[:7], xi[7:], si) for xi, si in zip(x, s)])
+
     def _calc_energy(self, context: Context, out: BasicVector) -> None:
-        s = context.get_discrete_state(0).value()
         xs = self._state_in.Eval(context)
-        x, xd = self._lip(xs[:7], xs[7:], s[S["foot_x_W"]], s[S["foot_z_W"]])
-        out.SetAtIndex(0, lip.orbit_energy(x, xd, self._gait.z0, self._gait.g))
+        out.SetAtIndex(0, self.energy(xs[:7], xs[7:], context.get_discrete_state(0).value()))
 
     def _update(self, context: Context, discrete: DiscreteValues) -> None:
         g = self._gait
-        s = context.get_discrete_state(0).value().copy()
+        # The state as Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
+        s = context.get_discrete_state(0).value().tolist()
         xs = self._state_in.Eval(context)
         q, v = xs[:7], xs[7:]
         stance = int(s[S["stance"]])
@@ -240,13 +250,14 @@ class LipFootPlacementPlanner(LeafSystem):
             # The swing source moves the curve with the COM's own velocity, so integrate that
             # (L / (m z0) also counts the swing leg's angular momentum).
             if g.lip_point == "com":
-                self._lip(q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
+                # The LIP state's private context already holds this tick's q, v (its last
+                # call above, at the same q, v), so the COM velocity needs no second set-up.
                 xd = self._lip.com_velocity_x()
             self._advance_swing_phase(s, q, x, xd, switch)
-        discrete.set_value(0, s)
+        discrete.set_value(0, np.array(s))
 
     def _advance_swing_phase(
-        self, s: np.ndarray, q: np.ndarray, x: float, xd: float, switch: bool
+        self, s: list[float], q: np.ndarray, x: float, xd: float, switch: bool
     ) -> None:
         """Integrate the swing curve's phase deficit delta over one tick (swing.retime)."""
         g = self._gait
