@@ -6,6 +6,8 @@ Measured in one process, interleaved and repeated:
     the PD alone (``diagram.build_bare_plant``: no Python system, no logger) -- the reference of
     the ratio -- and, for information, the same inside this project's diagram (mode "hold": with
     its Python contact reporter and push source, its 1 kHz loggers and the fall monitor);
+  * the floor (``benchmarks/floor.py``): the closed loop's diagram with the three walking
+    systems' bodies doing nothing, replaying the closed loop's torques (same plant work);
   * the cost per call of each LeafSystem of the closed loop [us];
   * peak memory (resident set) of this process;
   * sweep throughput in episodes per minute for 1 and 2 worker processes.
@@ -15,7 +17,7 @@ The last line is exactly ``closed_loop_vs_bare_plant: R``, R the median wall-tim
 from __future__ import annotations
 
 import argparse
-import concurrent.futures as cf
+import os
 import resource
 import statistics
 import sys
@@ -25,7 +27,9 @@ from pathlib import Path
 REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
+from benchmarks.floor import floor_run  # noqa: E402
 from benchmarks.system_costs import system_costs  # noqa: E402
+from lipwalk_drake.analysis.sweep import make_executor  # noqa: E402
 from lipwalk_drake.diagram import build_bare_plant  # noqa: E402
 from lipwalk_drake.scenario import load_scenario  # noqa: E402
 from lipwalk_drake.simulate import run  # noqa: E402
@@ -49,11 +53,23 @@ def _episode(args: tuple[str, list[str]]) -> bool:
     return run(load_scenario(name, overrides), progress=False).fell
 
 
+def _warm(_: int) -> int:
+    """Import and build once in a worker, then stay busy a moment so that every worker of the
+    pool (started on demand) gets one of these and none is cold when the timing starts."""
+    run(load_scenario("paper_edes05", ["duration=0.01", "output.meshcat=false"]), progress=False)
+    time.sleep(1.0)
+    return os.getpid()
+
+
 def throughput(workers: int, episodes: int, duration: float) -> float:
-    """Episodes per minute of ``duration``-second default-scenario runs over a process pool."""
+    """Episodes per minute of ``duration``-second default-scenario runs on the executor of
+    ``lipwalk sweep`` (``analysis.sweep.make_executor``: spawned worker processes), timed after
+    every worker has imported Drake and built a diagram once."""
     jobs = [("paper_edes05", [f"duration={duration}", "output.meshcat=false"])] * episodes
-    with cf.ProcessPoolExecutor(max_workers=workers) as pool:
-        list(pool.map(_episode, jobs[:workers]))  # warm up imports in every worker
+    with make_executor(workers) as pool:
+        pids = set(pool.map(_warm, range(workers)))
+        if len(pids) != workers:
+            raise RuntimeError(f"warm-up reached {len(pids)} of {workers} workers")
         t0 = time.perf_counter()
         list(pool.map(_episode, jobs))
         wall = time.perf_counter() - t0
@@ -64,16 +80,20 @@ def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--duration", type=float, default=8.0)
-    p.add_argument("--episodes", type=int, default=8, help="sweep episodes per pool size")
+    p.add_argument("--episodes", type=int, default=12, help="sweep episodes per pool size")
     p.add_argument("--episode-duration", type=float, default=2.0)
     args = p.parse_args()
 
     common = [f"duration={args.duration}", "output.meshcat=false", "fall.stop_on_fall=false"]
-    closed, bare, hold = [], [], []
+    closed, bare, hold, floor = [], [], [], []
     sim_closed = None
+    floor_same = True
     for _ in range(args.repeats):
         w, sim_closed = _wall("paper_edes05", common)
         closed.append(w)
+        w, same = floor_run(sim_closed.scenario, sim_closed.arrays)
+        floor.append(w)
+        floor_same = floor_same and same
         bare.append(_bare("paper_edes05", [*common, "controller.mode=hold"], args.duration))
         w, _ = _wall("paper_edes05", [*common, "controller.mode=hold", "pushes=[]"])
         hold.append(w)
@@ -89,13 +109,17 @@ def main() -> int:
     row(f"closed loop, {args.duration:g} s simulated", closed, "s wall")
     row(f"bare plant + compiled PD, {args.duration:g} s", bare, "s wall")
     row(f"same in this diagram (loggers, reporter), {args.duration:g} s", hold, "s wall")
+    row(f"floor: closed loop, systems doing nothing, {args.duration:g} s", floor, "s wall")
     row("closed loop per simulated second", [c / args.duration for c in closed], "s/s")
     row("bare plant per simulated second", [b / args.duration for b in bare], "s/s")
     row("same in this diagram per simulated second", [h / args.duration for h in hold], "s/s")
+    row("floor per simulated second", [f / args.duration for f in floor], "s/s")
+    row("ratio floor / bare", [f / b for f, b in zip(floor, bare)], "")
     row("ratio closed / same in this diagram", [c / h for c, h in zip(closed, hold)], "")
     row("ratio closed / bare", ratios, "")
     fell = sim_closed.fell if sim_closed is not None else None
     print(f"closed loop walked without falling: {not fell}")
+    print(f"floor's plant trajectory identical to the closed loop's: {floor_same}")
 
     for name, us in system_costs().items():
         print(f"{'cost per call: ' + name:<44} {us:>9.1f} us")
