@@ -59,6 +59,7 @@ class Gait:
     retime_lag: float  # m
     retime_span: float  # m
     height_target: float  # m, target of the vertical task
+    hip_height: float  # m, H of eq (20): the y0 of the hip's orbit energy (eq 3)
     # controller
     null_space: bool
     phase_in_jacobian: bool
@@ -154,6 +155,7 @@ def resolve(scenario) -> Gait:
         retime_lag=sw.retime_lag,
         retime_span=sw.retime_span,
         height_target=pl.com_height if height_task == "com" else pl.height,
+        hip_height=pl.height,
         null_space=False if paper else ct.null_space,
         phase_in_jacobian=False if paper else ct.phase_in_jacobian,
         height_task=height_task,

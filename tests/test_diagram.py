@@ -117,3 +117,25 @@ def test_bare_plant_reference_is_the_same_physics_without_python():
         built.plant.GetMyContextFromRoot(sim2.get_context())
     )
     np.testing.assert_allclose(x_bare, x_full, rtol=0.0, atol=1e-12)
+
+
+def test_planner_outputs_the_hips_orbit_energy():
+    """``hip_orbit_energy`` is eq (3) of the hip (y0 = H) about the planner's stance foot, also
+    when the planner's own LIP point is the COM (its ``orbit_energy`` then differs)."""
+    from lipwalk_drake.lip import GRAVITY
+    from lipwalk_drake.systems.planner import S
+
+    s = load_scenario("paper_edes05", ["output.meshcat=false", "duration=1.2"])
+    built = build_diagram(s)
+    sim = make_simulator(built)
+    sim.AdvanceTo(1.2)
+    planner = built.systems["lip_planner"]
+    ctx = planner.GetMyContextFromRoot(sim.get_context())
+    x = built.plant.GetPositionsAndVelocities(built.plant.GetMyContextFromRoot(sim.get_context()))
+    foot_x = planner.GetOutputPort("planner_state").Eval(ctx)[S["foot_x_W"]]
+    dx, v = x[model.Q_X] - foot_x, x[model.NQ + model.Q_X]
+    assert abs(v) > 0.3  # walking, so the kinetic term matters
+    expected = 0.5 * v * v - 0.5 * GRAVITY / s.planner.height * dx * dx
+    hip = planner.GetOutputPort("hip_orbit_energy").Eval(ctx)[0]
+    assert hip == pytest.approx(expected, abs=1e-12)
+    assert abs(planner.GetOutputPort("orbit_energy").Eval(ctx)[0] - hip) > 1e-3

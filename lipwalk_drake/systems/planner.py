@@ -118,6 +118,9 @@ class LipFootPlacementPlanner(LeafSystem):
         stance_foot_x (1): world x of the stance foot point [m].
         step_lengths (2): [L'_des, L_des] [m].
         orbit_energy (1): eq (3) of the planner's LIP point about the stance foot [J/kg].
+        hip_orbit_energy (1): eq (3) of the hip about the stance foot point, y0 = H
+            (planner.height) [J/kg]: the paper's quantity whatever the LIP point (the walking
+            targets judge it).
         planner_state (NSTATE): the whole state vector, :data:`STATE_FIELDS`.
     """
 
@@ -157,6 +160,12 @@ class LipFootPlacementPlanner(LeafSystem):
             self._calc_energy,
             prerequisites_of_calc={self.xd_ticket(), self._state_in.ticket()},
         )
+        self.DeclareVectorOutputPort(
+            "hip_orbit_energy",
+            1,
+            self._calc_hip_energy,
+            prerequisites_of_calc={self.xd_ticket(), self._state_in.ticket()},
+        )
 
     @property
     def gait(self) -> Gait:
@@ -182,6 +191,13 @@ class LipFootPlacementPlanner(LeafSystem):
         """:meth:`energy` of each row of logged plant states ``x`` (N, 14) and planner states
         ``s`` (N, NSTATE): the same computation as the output port, after the simulation."""
         return np.array([self.energy(xi[:7], xi[7:], si) for xi, si in zip(x, s)])
+
+    def _calc_hip_energy(self, context: Context, out: BasicVector) -> None:
+        xs = self._state_in.Eval(context)
+        s = context.get_discrete_state(0).value()
+        g = self._gait
+        x = xs[model.Q_X] - s[S["foot_x_W"]]
+        out.SetAtIndex(0, lip.orbit_energy(x, xs[model.NQ + model.Q_X], g.hip_height, g.g))
 
     def _calc_energy(self, context: Context, out: BasicVector) -> None:
         xs = self._state_in.Eval(context)
