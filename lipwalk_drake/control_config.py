@@ -232,9 +232,11 @@ class ControllerConfig:
     # limit (tau and lambda are affine in r; a 4-variable QP solved by a small active set). At
     # beta = 0 the swing rows' unscaled part alone predicted |Fx|/Fz of 0.4-1.5 and torques past
     # the limit after the forward push at E_des = 0.5, which beta cannot remove. "beta_qp":
-    # beta, and the "qp" from the beta = 0 command when that is itself infeasible. Both fell
-    # after the forward push at E_des = 0.5 (3.1-3.7 s, for several qp_weights): relaxing the
-    # posture and swing-height rows costs more than the friction it buys.
+    # beta, and the "qp" from the beta = 0 command when that is itself infeasible. Before the
+    # swing re-timing and transfer completions, both fell after the forward push at E_des = 0.5
+    # (3.1-3.7 s, for several qp_weights). With them, "beta_qp" passes the 100 N cases and the
+    # 90/110 N pushes too and walks after 120 N (sliding 9.8 mm) where "beta" falls, but gets no
+    # other extra push case through every target, so "beta" (cheaper) stays the default.
     feasibility: str = "beta"
     # During the weight-transfer time, once the trailing foot has left the ground (its normal
     # force < 1 N) and the command is infeasible, use the nearest feasible whole task
