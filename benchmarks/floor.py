@@ -96,17 +96,9 @@ def floor_run(scenario, ref: dict[str, np.ndarray]) -> tuple[float, bool]:
         planner = builder.AddSystem(_PlannerStandIn(x0, dt))
         swing = builder.AddSystem(_SwingStandIn())
         ctrl = builder.AddSystem(_ControllerStandIn(taus, dt))
-        state = plant.get_state_output_port()
-        builder.Connect(state, planner.GetInputPort("plant_state"))
-        builder.Connect(foot_forces_port, planner.GetInputPort("foot_forces_W"))
-        builder.Connect(state, swing.GetInputPort("plant_state"))
-        builder.Connect(planner.GetOutputPort("planner_state"), swing.GetInputPort("planner_state"))
-        builder.Connect(state, ctrl.GetInputPort("plant_state"))
-        builder.Connect(foot_forces_port, ctrl.GetInputPort("foot_forces_W"))
-        builder.Connect(planner.GetOutputPort("planner_state"), ctrl.GetInputPort("planner_state"))
-        builder.Connect(swing.GetOutputPort("targets"), ctrl.GetInputPort("targets"))
-        builder.Connect(ctrl.GetOutputPort("actuation"), plant.get_actuation_input_port())
-        return {s.get_name(): s for s in (planner, swing, ctrl)}
+        return walking.connect_walking_systems(
+            builder, plant, planner, swing, ctrl, foot_forces_port
+        )
 
     real = walking.add_walking_controller
     walking.add_walking_controller = stand_ins

@@ -94,8 +94,20 @@ def _parser() -> argparse.ArgumentParser:
     return p
 
 
+def _writable(out: Path) -> bool:
+    """Whether output folder ``out`` can be written; says why not on stderr."""
+    from lipwalk_drake.outputs import check_writable
+
+    try:
+        check_writable(out)
+    except OSError as err:
+        print(f"lipwalk: {err}", file=sys.stderr)
+        return False
+    return True
+
+
 def _cmd_run(args: argparse.Namespace) -> int:
-    from lipwalk_drake.outputs import check_writable, write_run
+    from lipwalk_drake.outputs import write_run
     from lipwalk_drake.simulate import run
 
     overrides = list(args.overrides)
@@ -103,10 +115,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         overrides.append("output.meshcat=false")
     scenario = load_scenario(args.scenario, overrides)
     out = args.out if args.out is not None else Path("out") / scenario.name
-    try:
-        check_writable(out)
-    except OSError as err:
-        print(f"lipwalk: {err}", file=sys.stderr)
+    if not _writable(out):
         return 2
     result = run(scenario, progress=not args.quiet)
     written = write_run(result, out, figures=not args.no_figures)
@@ -128,17 +137,13 @@ def _cmd_run(args: argparse.Namespace) -> int:
 
 def _cmd_compare(args: argparse.Namespace) -> int:
     from lipwalk_drake.analysis.compare import compare
-    from lipwalk_drake.outputs import check_writable
 
     if args.out is not None:
         out = args.out
     else:
         names = [Path(s).stem for s in args.scenarios]
         out = Path("out") / ("compare_" + "_vs_".join(names))[:120]
-    try:
-        check_writable(out)
-    except OSError as err:
-        print(f"lipwalk: {err}", file=sys.stderr)
+    if not _writable(out):
         return 2
     result = compare(
         args.scenarios,
@@ -155,14 +160,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_diagram(args: argparse.Namespace) -> int:
-    from lipwalk_drake.outputs import check_writable, write_diagram
+    from lipwalk_drake.outputs import write_diagram
 
     scenario = load_scenario(args.scenario, [*args.overrides, "output.meshcat=false"])
     out = args.out if args.out is not None else Path("out") / scenario.name
-    try:
-        check_writable(out)
-    except OSError as err:
-        print(f"lipwalk: {err}", file=sys.stderr)
+    if not _writable(out):
         return 2
     written, message = write_diagram(scenario, out, max_depth=args.max_depth)
     for kind, path in written.items():

@@ -44,6 +44,20 @@ def add_walking_controller(
     )
     swing = builder.AddSystem(SwingTrajectorySource(plant, gait))
     ctrl = builder.AddSystem(TaskSpaceController(plant, gait, dt))
+    return connect_walking_systems(builder, plant, planner, swing, ctrl, foot_forces_port)
+
+
+def connect_walking_systems(
+    builder: DiagramBuilder,
+    plant: MultibodyPlant,
+    planner: LeafSystem,
+    swing: LeafSystem,
+    ctrl: LeafSystem,
+    foot_forces_port: OutputPort,
+) -> dict[str, LeafSystem]:
+    """Wire a planner, swing source and controller (already added to ``builder``, with the
+    ports of :class:`LipFootPlacementPlanner`, :class:`SwingTrajectorySource` and
+    :class:`TaskSpaceController`) around ``plant`` as in Fig. 1. Returns them by name."""
     state = plant.get_state_output_port()
     builder.Connect(state, planner.GetInputPort("plant_state"))
     builder.Connect(foot_forces_port, planner.GetInputPort("foot_forces_W"))
