@@ -6,12 +6,12 @@ import dataclasses as dc
 import io
 import json
 import math
-import os
 import tempfile
 from pathlib import Path
 
 import numpy as np
 
+from lipwalk_drake.files import write_atomic
 from lipwalk_drake.simulate import Run
 
 __all__ = ["check_writable", "write_diagram", "write_run", "write_atomic"]
@@ -29,22 +29,6 @@ def check_writable(out: Path) -> None:
             pass
     except OSError as err:
         raise OSError(f"output folder {out} is not writable: {err.strerror or err}") from None
-
-
-def write_atomic(path: Path, data: bytes) -> None:
-    """Write ``data`` to ``path`` through a temporary file in the same folder and a rename."""
-    fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=f".{path.name}.")
-    try:
-        with os.fdopen(fd, "wb") as f:
-            f.write(data)
-        umask = os.umask(0)
-        os.umask(umask)
-        os.chmod(tmp, 0o666 & ~umask)  # mkstemp makes 0600; give the usual file mode
-        os.replace(tmp, path)
-    except BaseException:
-        if os.path.exists(tmp):
-            os.unlink(tmp)
-        raise
 
 
 def _plain(obj):

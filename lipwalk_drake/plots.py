@@ -25,7 +25,7 @@ from matplotlib.axes import Axes
 from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
-from lipwalk_drake.analysis.compare import (
+from lipwalk_drake.analysis.measures import (
     e_max_of,
     push_intervals,
     stance_force,
@@ -145,7 +145,7 @@ def friction_figure(runs: Sequence[Run], labels: Sequence[str] | None = None) ->
     stay inside; |Fx|/Fz at mu means the foot slides.
     """
     from lipwalk_drake import metrics
-    from lipwalk_drake.analysis.compare import FZ_LOADED
+    from lipwalk_drake.analysis.measures import FZ_LOADED
 
     labels = _labels(runs, labels)
     fig = Figure(figsize=(8.0, 6.0), layout="constrained")
@@ -270,7 +270,7 @@ def snapshot_figure(run: Run, t: float, window: float = 1.0) -> Figure:
     Axes in m.
     """
     from lipwalk_drake import model
-    from lipwalk_drake.analysis.compare import lip_geometry
+    from lipwalk_drake.analysis.measures import lip_geometry
     from lipwalk_drake.replay import NEWTONS_PER_METER
 
     a = run.arrays
@@ -329,7 +329,7 @@ def snapshot_figure(run: Run, t: float, window: float = 1.0) -> Figure:
     )
     l_des = a["step_lengths"][k, 1]
     if np.isfinite(l_des):
-        x_f = a["stance_foot_x"][k] + lip_geometry(run.scenario)[0] + l_des
+        x_f = a["stance_foot_x"][k] + lip_geometry(run.scenario).X + l_des
         ax.plot(
             [x_f], [0.0], marker="^", ms=11, color="goldenrod", ls="none", label="planned foothold"
         )
@@ -374,7 +374,7 @@ def to_png(fig: Figure, dpi: int = 100) -> bytes:
 
 def save_figure(fig: Figure, stem: Path, dpi: int = 110) -> list[Path]:
     """Write ``stem.png`` and ``stem.svg`` atomically; returns both paths."""
-    from lipwalk_drake.outputs import write_atomic
+    from lipwalk_drake.files import write_atomic
 
     stem.parent.mkdir(parents=True, exist_ok=True)
     paths = []

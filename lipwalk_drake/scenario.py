@@ -14,7 +14,6 @@ from pydrake.common.yaml import yaml_dump_typed, yaml_load_data, yaml_load_typed
 
 from lipwalk_drake.control_config import ControllerConfig, PlannerConfig, SwingConfig
 from lipwalk_drake.resources import data_dir
-from lipwalk_drake.systems.schedule import SpeedCommand, validate_speed_commands
 
 __all__ = [
     "ContactConfig",
@@ -27,6 +26,7 @@ __all__ = [
     "Push",
     "Scenario",
     "ScenarioError",
+    "SpeedCommand",
     "SwingConfig",
     "add_override_argument",
     "apply_overrides",
@@ -123,6 +123,14 @@ class OutputConfig:
     replay_fps: float = 32.0
     # Log period [s]: 1 kHz, the control rate.
     log_period: float = 0.001
+
+
+@dc.dataclass
+class SpeedCommand:
+    """From time ``t`` [s] on, the planner's desired orbit energy is ``e_des`` [J/kg]."""
+
+    t: float = 0.0
+    e_des: float = 0.5
 
 
 @dc.dataclass
@@ -402,3 +410,31 @@ def validate(s: Scenario) -> None:
         "must be in (0, 0.1] s",
     )
     validate_speed_commands(s)
+
+
+def validate_speed_commands(scenario) -> None:
+    """Each command: t >= 0 [s], finite, times non-decreasing, 0 <= e_des <= E_max (eq 12).
+
+    Raises:
+        ScenarioError: naming ``speed_commands[i].<field>``, its value and the limit.
+    """
+    from lipwalk_drake import lip
+
+    pl = scenario.planner
+    x_trig = lip.step_trigger(scenario.contact.mu, pl.height, pl.trigger_ratio)
+    e_max = lip.e_max(x_trig, pl.t_min, pl.height)
+    last = -math.inf
+    for i, c in enumerate(scenario.speed_commands):
+        where = f"speed_commands[{i}]"
+        if not (math.isfinite(c.t) and c.t >= 0.0):
+            raise ScenarioError(f"{where}.t = {c.t!r} is out of range: must be >= 0 s")
+        if c.t < last:
+            raise ScenarioError(
+                f"{where}.t = {c.t!r} is out of range: must be >= the previous command's {last!r} s"
+            )
+        last = c.t
+        if not (math.isfinite(c.e_des) and 0.0 <= c.e_des <= e_max):
+            raise ScenarioError(
+                f"{where}.e_des = {c.e_des!r} is out of range: must be in [0, E_max = "
+                f"{e_max:.4f}] J/kg (eq 12)"
+            )

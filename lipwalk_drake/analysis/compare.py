@@ -19,31 +19,39 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from lipwalk_drake import lip, metrics, model
+from lipwalk_drake import metrics, model
+from lipwalk_drake.analysis.measures import (  # re-exported: the comparison's quantities
+    FZ_LOADED,
+    TOUCHDOWN_WINDOW,
+    e_max_of,
+    lip_geometry,
+    nanmax,
+    push_intervals,
+    stance_force,
+    step_table,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
-    from lipwalk_drake.scenario import Scenario
     from lipwalk_drake.simulate import Run
 
 __all__ = [
+    "FZ_LOADED",
+    "TOUCHDOWN_WINDOW",
     "TABLE_COLUMNS",
     "CompareResult",
     "compare",
     "comparison_rows",
     "e_max_of",
+    "lip_geometry",
     "load_run",
     "parse_variant",
     "push_intervals",
     "run_label",
     "run_metrics",
+    "stance_force",
     "step_table",
     "write_table",
 ]
-
-#: Stance-foot normal force [N] above which the foot counts as loaded (metrics.friction_ratio).
-FZ_LOADED = 20.0
-#: Touchdown transient [s] left out of the per-step mean energy.
-TOUCHDOWN_WINDOW = 0.03
 
 #: (key, header, unit, format) of the comparison table, in column order.
 TABLE_COLUMNS: tuple[tuple[str, str, str, str], ...] = (
@@ -59,102 +67,6 @@ TABLE_COLUMNS: tuple[tuple[str, str, str, str], ...] = (
     ("peak_torque", "peak torque |tau|", "N*m", "{:.1f}"),
     ("torque_limit", "torque limit", "N*m", "{:.0f}"),
 )
-
-
-# --- derived quantities -------------------------------------------------------------------------
-
-
-def push_intervals(run: Run) -> list[tuple[float, float, float, float]]:
-    """The scenario's pushes that overlap the logged time range.
-
-    Returns (start [s], end [s], force_x [N], force_z [N]) per push, end clipped to the last
-    logged time (a run that fell during a push shows the part it lived through).
-    """
-    t = run.arrays["t"]
-    if len(t) == 0:
-        return []
-    t0, t1 = float(t[0]), float(t[-1])
-    out = []
-    for p in run.scenario.pushes:
-        a, b = float(p.start), float(p.start + p.duration)
-        if b > a and a <= t1 and b >= t0:
-            out.append((max(a, t0), min(b, t1), float(p.force_x), float(p.force_z)))
-    return out
-
-
-def lip_geometry(scenario: Scenario) -> tuple[float, float]:
-    """(X [m], y0 [m]): the step trigger and LIP height the scenario's planner uses.
-
-    From :func:`lipwalk_drake.gait.resolve` (the COM LIP of the completed controller, or the
-    paper's hip LIP); falls back to the paper's X = trigger_ratio * mu * H, y0 = H (eq 11).
-    """
-    pl = scenario.planner
-    try:
-        from lipwalk_drake.gait import resolve
-
-        g = resolve(scenario)
-        return float(g.X), float(g.z0)
-    except Exception:  # the controller's modules are optional here
-        return lip.step_trigger(scenario.contact.mu, pl.height, pl.trigger_ratio), pl.height
-
-
-def e_max_of(scenario: Scenario) -> float:
-    """E_max of eq (12) [J/kg] for the planner's LIP (X and y0 of :func:`lip_geometry`)."""
-    x_trig, y0 = lip_geometry(scenario)
-    return lip.e_max(x_trig, scenario.planner.t_min, y0)
-
-
-def stance_force(run: Run) -> np.ndarray:
-    """Ground force on the stance foot per sample, (N, 2) world [Fx, Fz] [N]."""
-    return metrics.stance_foot_force(run.arrays)
-
-
-def step_table(run: Run) -> dict[str, np.ndarray]:
-    """One row per step (stance change) of ``run``.
-
-    Keys (each an array of len(run.steps)):
-        number: 1, 2, ...;  t: touchdown time [s];
-        length: new stance foot x minus the previous one [m];
-        period: time since the previous touchdown (the first: since t[0]) [s];
-        L_des: the planner's L_des for that step [m] (NaN without a planner): the distance from
-            the LIP point to the new foot, so the planned foot-to-foot length is X + L_des;
-        planned_length: X + L_des [m], X of :func:`lip_geometry`;
-        energy: mean hip orbit energy (eq 3) over the stance that follows, touchdown
-            transient (the first 30 ms) left out [J/kg];
-        energy_touchdown: hip orbit energy just after touchdown [J/kg].
-    """
-    a = run.arrays
-    n = len(run.steps)
-    t_steps = np.array([s["t"] for s in run.steps], dtype=float)
-    foot = np.array([s["stance_foot_x"] for s in run.steps], dtype=float)
-    foot0 = float(a["stance_foot_x"][0]) if len(a["t"]) else math.nan
-    t0 = float(a["t"][0]) if len(a["t"]) else math.nan
-    l_des = np.array(
-        [math.nan if s.get("L_des") is None else s["L_des"] for s in run.steps], dtype=float
-    )
-    energy = np.full(n, math.nan)
-    if n:
-        segments = metrics.step_segments(a["stance"])
-        e = np.array(a["orbit_energy"], dtype=float)
-        e[metrics.touchdown_mask(a["t"], a["stance"], TOUCHDOWN_WINDOW)] = np.nan
-        means = metrics.per_step_mean(e, segments)
-        energy[: min(n, len(means) - 1)] = means[1 : n + 1]
-    return {
-        "number": np.arange(1, n + 1),
-        "t": t_steps,
-        "length": np.diff(np.concatenate(([foot0], foot))) if n else np.zeros(0),
-        "period": np.diff(np.concatenate(([t0], t_steps))) if n else np.zeros(0),
-        "L_des": l_des,
-        "planned_length": lip_geometry(run.scenario)[0] + l_des,
-        "energy": energy,
-        "energy_touchdown": np.array([s["E"] for s in run.steps], dtype=float),
-    }
-
-
-def _nanmax(x: np.ndarray) -> float:
-    x = np.asarray(x, dtype=float)
-    x = x[np.isfinite(x)]
-    return float(x.max()) if x.size else math.nan
 
 
 def run_metrics(run: Run) -> dict:
@@ -196,7 +108,7 @@ def run_metrics(run: Run) -> dict:
         "peak_friction_ratio": judged["peak_ratio"],
         "mu": float(run.scenario.contact.mu),
         "max_slip": judged["max_slip"],
-        "peak_torque": _nanmax(np.abs(a["tau"])),
+        "peak_torque": nanmax(np.abs(a["tau"])),
         "torque_limit": float(run.scenario.controller.torque_limit),
     }
 
@@ -223,7 +135,7 @@ def write_table(rows: Sequence[dict], out: Path, stem: str = "comparison") -> di
     CSV headers carry the unit in brackets (``mean_speed [m/s]``); missing values (NaN) are
     empty cells in both files.
     """
-    from lipwalk_drake.outputs import write_atomic
+    from lipwalk_drake.files import write_atomic
 
     out.mkdir(parents=True, exist_ok=True)
     heads = [_md(f"{h} [{u}]" if u else h) for _, h, u, _ in TABLE_COLUMNS]

@@ -4,16 +4,16 @@ A scenario lists ``speed_commands``, each ``{t: [s], e_des: [J/kg]}``: from time
 planner tracks ``e_des`` (before the first command, ``planner.e_des``). The schedule is realised
 by :class:`EnergySchedule`, a LeafSystem whose one output is piecewise constant in time, wired
 to the planner by :func:`add_energy_schedule`.
-``diagram.build_diagram`` calls :func:`add_energy_schedule`.
+``diagram.build_diagram`` calls :func:`add_energy_schedule`. The commands' schema and validation
+(:class:`~lipwalk_drake.scenario.SpeedCommand`, ``validate_speed_commands``) are the scenario's
+(floor 1), re-exported here.
 """
 
-# No ``from __future__ import annotations``: Drake's typed YAML loader reads field types.
-
-import dataclasses as dc
-import math
 from collections.abc import Sequence
 
 from pydrake.systems.framework import BasicVector, Context, DiagramBuilder, LeafSystem
+
+from lipwalk_drake.scenario import SpeedCommand, validate_speed_commands
 
 __all__ = [
     "EnergySchedule",
@@ -24,14 +24,6 @@ __all__ = [
 
 #: Commands closer than this in time [s] to a sample count as already active (t = k * dt).
 _TIME_TOL = 1e-9
-
-
-@dc.dataclass
-class SpeedCommand:
-    """From time ``t`` [s] on, the planner's desired orbit energy is ``e_des`` [J/kg]."""
-
-    t: float = 0.0
-    e_des: float = 0.5
 
 
 class EnergySchedule(LeafSystem):
@@ -84,32 +76,3 @@ def add_energy_schedule(builder: DiagramBuilder, systems: dict, scenario) -> Lea
     source = builder.AddSystem(EnergySchedule(scenario.planner.e_des, commands))
     builder.Connect(source.get_output_port(0), port)
     return source
-
-
-def validate_speed_commands(scenario) -> None:
-    """Each command: t >= 0 [s], finite, times non-decreasing, 0 <= e_des <= E_max (eq 12).
-
-    Raises:
-        ScenarioError: naming ``speed_commands[i].<field>``, its value and the limit.
-    """
-    from lipwalk_drake import lip
-    from lipwalk_drake.scenario import ScenarioError
-
-    pl = scenario.planner
-    x_trig = lip.step_trigger(scenario.contact.mu, pl.height, pl.trigger_ratio)
-    e_max = lip.e_max(x_trig, pl.t_min, pl.height)
-    last = -math.inf
-    for i, c in enumerate(scenario.speed_commands):
-        where = f"speed_commands[{i}]"
-        if not (math.isfinite(c.t) and c.t >= 0.0):
-            raise ScenarioError(f"{where}.t = {c.t!r} is out of range: must be >= 0 s")
-        if c.t < last:
-            raise ScenarioError(
-                f"{where}.t = {c.t!r} is out of range: must be >= the previous command's {last!r} s"
-            )
-        last = c.t
-        if not (math.isfinite(c.e_des) and 0.0 <= c.e_des <= e_max):
-            raise ScenarioError(
-                f"{where}.e_des = {c.e_des!r} is out of range: must be in [0, E_max = "
-                f"{e_max:.4f}] J/kg (eq 12)"
-            )
