@@ -29,7 +29,7 @@ sys.path.insert(0, str(REPO))
 
 from benchmarks.floor import floor_run  # noqa: E402
 from benchmarks.system_costs import system_costs  # noqa: E402
-from lipwalk_drake.analysis.sweep import make_executor  # noqa: E402
+from lipwalk_drake.analysis.executor import make_executor  # noqa: E402
 from lipwalk_drake.diagram import build_bare_plant  # noqa: E402
 from lipwalk_drake.scenario import load_scenario  # noqa: E402
 from lipwalk_drake.simulate import run  # noqa: E402
@@ -63,7 +63,7 @@ def _warm(_: int) -> int:
 
 def throughput(workers: int, episodes: int, duration: float) -> float:
     """Episodes per minute of ``duration``-second default-scenario runs on the executor of
-    ``lipwalk sweep`` (``analysis.sweep.make_executor``: spawned worker processes), timed after
+    ``lipwalk sweep`` (``analysis.executor.make_executor``: spawned worker processes), timed after
     every worker has imported Drake and built a diagram once."""
     jobs = [("paper_edes05", [f"duration={duration}", "output.meshcat=false"])] * episodes
     with make_executor(workers) as pool:

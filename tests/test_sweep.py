@@ -3,6 +3,7 @@ same table from a local process pool and a Dask LocalCluster."""
 
 from __future__ import annotations
 
+import concurrent.futures as cf
 import math
 
 import numpy as np
@@ -207,7 +208,7 @@ def test_resume_skips_done_cells_and_reruns_missing_ones(local_table, base_scena
 class FailingExecutor(sweep.SerialExecutor):
     def submit(self, fn, /, *args, **kwargs):
         if fn is sweep.cell_task:
-            fut = sweep.cf.Future()
+            fut = cf.Future()
             fut.set_exception(RuntimeError("worker lost"))
             return fut
         return super().submit(fn, *args, **kwargs)

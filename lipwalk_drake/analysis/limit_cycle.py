@@ -29,15 +29,9 @@ from pathlib import Path
 import numpy as np
 
 from lipwalk_drake import lip, model
-from lipwalk_drake.analysis.sweep import (
-    Progress,
-    add_executor_arguments,
-    energy_target,
-    lip_geometry,
-    lip_series,
-    make_executor,
-    run_tasks,
-)
+from lipwalk_drake.analysis.executor import add_executor_arguments, executor_for, run_tasks
+from lipwalk_drake.analysis.measures import energy_target, lip_geometry, lip_series
+from lipwalk_drake.progress import Progress
 
 __all__ = [
     "CycleAnalysis",
@@ -120,7 +114,7 @@ def cycle_task(task: dict) -> dict:
 
     scenario = load_scenario_text(task["yaml"])
     r = run(scenario, progress=False)
-    lip_point, _, _ = lip_geometry(scenario)
+    lip_point = lip_geometry(scenario).point
     c = crossings(r.arrays, lip_point)
     return {
         "hip_speed": task["hip_speed"],
@@ -398,7 +392,6 @@ def run_limit_cycle(
     tol: float = 0.05,
 ) -> CycleAnalysis:
     """Walk from each initial hip speed [m/s], analyse, write ``limit_cycle.{md,png,json}``."""
-    import contextlib
     import json
 
     from lipwalk_drake.diagram import initial_state
@@ -421,13 +414,8 @@ def run_limit_cycle(
         )
         validate(s)
         tasks.append({"yaml": dump_scenario(s), "hip_speed": float(speed)})
-    bar = Progress(len(tasks), "walks", progress)
-    ctx = (
-        contextlib.nullcontext(executor)
-        if executor is not None
-        else make_executor(workers, scheduler)
-    )
-    with ctx as ex:
+    bar = Progress(len(tasks), "walks", enabled=progress, label="limit-cycle")
+    with executor_for(executor, workers, scheduler) as ex:
         walks = run_tasks(ex, cycle_task, tasks, bar)
     bar.close()
     result = analyse(walks, base, tol)

@@ -20,7 +20,6 @@ one study, not machines.
 from __future__ import annotations
 
 import argparse
-import contextlib
 import itertools
 import math
 import sys
@@ -29,19 +28,10 @@ from pathlib import Path
 
 import numpy as np
 
-from lipwalk_drake.analysis.sweep import (
-    Progress,
-    add_executor_arguments,
-    append_csv,
-    energy_target,
-    make_executor,
-    measure,
-    read_table,
-    row_key,
-    run_tasks,
-    step_energies,
-    write_csv,
-)
+from lipwalk_drake.analysis.executor import add_executor_arguments, executor_for, run_tasks
+from lipwalk_drake.analysis.measures import energy_target, measure, step_energies
+from lipwalk_drake.analysis.table import append_csv, read_table, row_key, write_csv
+from lipwalk_drake.progress import Progress
 
 __all__ = [
     "DEFAULT_FACTORS",
@@ -158,7 +148,7 @@ def run_study(
         validate(s)
         tasks.append({"yaml": dump_scenario(s), "settle": settle})
         todo.append({**c, "duration": s.duration})
-    bar = Progress(len(tasks), "runs", progress)
+    bar = Progress(len(tasks), "runs", enabled=progress, label="study")
     new: list[dict] = []
 
     def on_result(i: int, result: dict) -> None:
@@ -166,12 +156,7 @@ def run_study(
         new.append(row)
         append_csv(table, row, STUDY_COLUMNS)
 
-    ctx = (
-        contextlib.nullcontext(executor)
-        if executor is not None
-        else make_executor(workers, scheduler)
-    )
-    with ctx as ex:
+    with executor_for(executor, workers, scheduler) as ex:
         run_tasks(ex, study_task, tasks, bar, on_result)
     bar.close()
     rows = existing + new

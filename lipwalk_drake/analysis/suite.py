@@ -192,14 +192,15 @@ def judge_case(scenario, r) -> dict:
 
 
 def _bound(scenario, a: dict) -> dict:
-    from lipwalk_drake.analysis.sweep import lip_geometry, lip_series
+    from lipwalk_drake.analysis.measures import lip_geometry, lip_series
 
     if not scenario.pushes:
         return {"e_push": math.nan, "e_max": math.nan, "recoverable": True}
     p = scenario.pushes[0]
-    lip_point, X, z0 = lip_geometry(scenario)
-    e_max = lip.e_max(X, scenario.planner.t_min, z0)
-    x, xd = lip_series(a, lip_point)
+    geo = lip_geometry(scenario)
+    z0 = geo.z0
+    e_max = lip.e_max(geo.X, scenario.planner.t_min, z0)
+    x, xd = lip_series(a, geo.point)
     k = min(int(np.searchsorted(a["t"], p.start - 1e-9)), len(a["t"]) - 1)
     dv = p.force_x * p.duration / model.TOTAL_MASS
     e_push = lip.orbit_energy(float(x[k]), float(xd[k] + dv), z0)
@@ -236,13 +237,14 @@ def run_suite(
     progress: bool = True,
 ) -> list[dict]:
     """Run cases ``start`` .. ``start + n - 1`` of suite ``seed``; results in case order."""
-    from lipwalk_drake.analysis.sweep import Progress, make_executor, run_tasks
+    from lipwalk_drake.analysis.executor import make_executor, run_tasks
+    from lipwalk_drake.progress import Progress
 
     tasks = [
         {"seed": seed, "index": i, "base": base, "overrides": list(overrides or [])}
         for i in range(start, start + n)
     ]
-    bar = Progress(len(tasks), "cases", progress)
+    bar = Progress(len(tasks), "cases", enabled=progress, label="suite")
     with make_executor(workers, scheduler) as ex:
         results = run_tasks(ex, suite_task, tasks, bar)
     bar.close()
