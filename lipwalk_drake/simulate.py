@@ -2,24 +2,44 @@
 
 ``run(scenario) -> Run``. Every array of a Run lies on one time base ``t`` (the log period,
 1 kHz by default). Units: m, s, rad, N, N*m, J/kg.
+
+Runs that share everything before their pushes share that part too: :func:`pause` simulates a
+scenario up to just before a time and returns a :class:`Snapshot` (a clone of the whole diagram
+context: the plant's state, every system's discrete and abstract state, the parameters and the
+loggers' logs), and ``run(scenario, built=..., start=snapshot)`` continues it in the same diagram
+with the scenario's own pushes (the push source reads them from a context parameter). The log
+of a continued run is bit-identical to the same scenario run from t = 0. ``run(..., stop=f)``
+ends a run early once ``f(arrays)`` says its outcome is decided.
 """
 
 from __future__ import annotations
 
 import dataclasses as dc
 import math
-import sys
 import time
+from collections.abc import Callable
 
 import numpy as np
-from pydrake.systems.framework import EventStatus
+from pydrake.systems.analysis import InitializeParams, Simulator
+from pydrake.systems.framework import Context, EventStatus
 
 from lipwalk_drake import lip, model
-from lipwalk_drake.diagram import BuiltDiagram, build_diagram, make_simulator
+from lipwalk_drake.diagram import BuiltDiagram, build_diagram, initial_state
+from lipwalk_drake.progress import Progress
 from lipwalk_drake.scenario import Scenario
 from lipwalk_drake.systems.planner import NSTATE, S
 
-__all__ = ["Run", "run", "FALL_CAUSES"]
+__all__ = [
+    "FALL_CAUSES",
+    "PAUSE_LEAD",
+    "LogCollector",
+    "Run",
+    "Snapshot",
+    "collect_arrays",
+    "pause",
+    "pause_time",
+    "run",
+]
 
 FALL_CAUSES = ("hip_too_low", "torso_pitch", "non_finite_state", "non_foot_contact")
 
@@ -49,6 +69,8 @@ class Run:
     fall_cause: str | None
     wall_time: float
     built: BuiltDiagram | None = None
+    #: Simulated time [s] at which ``run(..., stop=...)`` ended the run early (None: it did not).
+    stopped_at: float | None = None
 
     def summary(self) -> dict:
         """Plain-data summary (the scenario is added by outputs.write_summary)."""
@@ -61,33 +83,6 @@ class Run:
             "simulated_time": float(self.arrays["t"][-1]) if len(self.arrays["t"]) else 0.0,
             "wall_time": self.wall_time,
         }
-
-
-class _Progress:
-    """A one-line progress bar on stderr, drawn only on a terminal."""
-
-    def __init__(self, total: float, enabled: bool) -> None:
-        self.total = total
-        self.enabled = enabled and sys.stderr.isatty()
-        self.next_t = 0.0
-        self.t0 = time.perf_counter()
-
-    def update(self, t: float) -> None:
-        if not self.enabled or t < self.next_t:
-            return
-        self.next_t = t + 0.05
-        frac = min(1.0, t / self.total) if self.total > 0 else 1.0
-        n = int(30 * frac)
-        wall = time.perf_counter() - self.t0
-        sys.stderr.write(
-            f"\r[{'#' * n}{'.' * (30 - n)}] {t:5.2f}/{self.total:.2f} s sim, {wall:5.1f} s wall"
-        )
-        sys.stderr.flush()
-
-    def close(self) -> None:
-        if self.enabled:
-            sys.stderr.write("\n")
-            sys.stderr.flush()
 
 
 def _fall_check(q: np.ndarray, v: np.ndarray, scenario: Scenario) -> str | None:
@@ -104,58 +99,179 @@ def _fall_check(q: np.ndarray, v: np.ndarray, scenario: Scenario) -> str | None:
     return None
 
 
+#: How long before the first moment a push can act [s] :func:`pause_time` pauses: far below
+#: any period of the diagram (plant step, control and log periods >= 0.1 ms, multiples of 1 us),
+#: so no event lies between the pause and that moment, and off every event time, so the
+#: continued run's Simulator.Initialize publishes nothing twice.
+PAUSE_LEAD = 1e-7
+#: The push source's tolerance on its start (systems/push.py: active for start - 1e-9 <= t).
+_PUSH_TOL = 1e-9
+
+
+@dc.dataclass
+class Snapshot:
+    """A paused simulation of a diagram (see :func:`pause`).
+
+    ``context`` is a clone of the whole root context at ``time`` [s]: plant state, every
+    system's discrete and abstract state, the parameters, and the loggers' logs up to then.
+    ``fall`` holds a fall already detected (``time``, ``cause``), empty otherwise.
+    """
+
+    time: float
+    context: Context
+    fall: dict
+
+
+def pause_time(t_push: float) -> float:
+    """Where to pause a run that shares everything before a push starting at ``t_push`` [s]:
+    after every plant step and log sample the push cannot touch, before the first it can."""
+    return float(t_push) - _PUSH_TOL - PAUSE_LEAD
+
+
+class _Session:
+    """One simulator on a built diagram, from t = 0 or from a snapshot, with the fall monitor."""
+
+    def __init__(
+        self,
+        built: BuiltDiagram,
+        scenario: Scenario,
+        start: Snapshot | None,
+        bar: Progress | None = None,
+    ) -> None:
+        self.built = built
+        self.scenario = scenario
+        plant = built.plant
+        push = built.systems["torso_push"]
+        if start is None:
+            self.simulator = Simulator(built.diagram)
+            root = self.simulator.get_mutable_context()
+            plant_context = plant.GetMyMutableContextFromRoot(root)
+            q0, v0 = initial_state(scenario)
+            plant.SetPositions(plant_context, q0)
+            plant.SetVelocities(plant_context, v0)
+            push.set_pushes(push.GetMyMutableContextFromRoot(root), scenario.pushes)
+            self.simulator.Initialize()
+            self.fall: dict = {}
+        else:
+            self.simulator = Simulator(built.diagram, start.context.Clone())
+            root = self.simulator.get_mutable_context()
+            push.set_pushes(push.GetMyMutableContextFromRoot(root), scenario.pushes)
+            self.simulator.Initialize(InitializeParams(suppress_initialization_events=True))
+            self.fall = dict(start.fall)
+        self.root = root
+        plant_context = plant.GetMyContextFromRoot(root)
+        fall = self.fall
+        next_draw = [0.0]
+
+        def monitor(context) -> EventStatus:
+            x = plant.GetPositionsAndVelocities(plant_context)
+            cause = _fall_check(x[: model.NQ], x[model.NQ :], scenario)
+            t = context.get_time()
+            if bar is not None and t >= next_draw[0]:
+                next_draw[0] = t + 0.05
+                bar.update(t)
+            if cause is not None and not fall:
+                fall["time"] = t
+                fall["cause"] = cause
+                if scenario.fall.stop_on_fall:
+                    return EventStatus.ReachedTermination(None, f"fall: {cause}")
+            return EventStatus.Succeeded()
+
+        self.simulator.set_monitor(monitor)
+
+    @property
+    def time(self) -> float:
+        return self.root.get_time()
+
+    def fallen(self) -> bool:
+        """A fall that ends the run (``fall.stop_on_fall``)."""
+        return bool(self.fall) and self.scenario.fall.stop_on_fall
+
+    def advance_to(self, t: float) -> None:
+        """Simulate to ``t`` [s] (or to the fall); a solver failure is a numerical fault,
+        reported as a fall."""
+        if self.fallen() or t <= self.time:
+            return
+        try:
+            self.simulator.AdvanceTo(t)
+        except RuntimeError as err:
+            self.fall.setdefault("time", self.root.get_time())
+            self.fall.setdefault("cause", "non_finite_state")
+            self.fall["error"] = str(err)
+
+
+def pause(
+    scenario: Scenario, t: float, *, built: BuiltDiagram, start: Snapshot | None = None
+) -> Snapshot:
+    """Simulate ``scenario`` (its pushes, on ``built``: a diagram of the same scenario up to its
+    pushes) from t = 0, or from ``start``, up to ``t`` [s] (or its fall), and return the
+    paused state."""
+    session = _Session(built, scenario, start)
+    session.advance_to(t)
+    return Snapshot(time=session.time, context=session.root.Clone(), fall=dict(session.fall))
+
+
 def run(
     scenario: Scenario,
     *,
-    progress: bool = True,
+    progress: bool | Progress = True,
     meshcat=None,
     duration: float | None = None,
+    built: BuiltDiagram | None = None,
+    start: Snapshot | None = None,
+    stop: Callable[[dict[str, np.ndarray]], bool] | None = None,
+    check_period: float = 0.05,
 ) -> Run:
     """Simulate ``scenario`` for ``duration`` (default ``scenario.duration``) seconds.
 
     Stops at the first fall when ``scenario.fall.stop_on_fall``. When the scenario records
     Meshcat, the recording is published on the diagram's Meshcat (``run.built.meshcat``).
+
+    Args:
+        progress: show progress (simulated seconds), or the Progress to update.
+        built: simulate on this diagram (built from a scenario that differs from ``scenario``
+            at most in its pushes' values and its duration) instead of a new one.
+        start: continue this snapshot of ``built`` (:func:`pause`) instead of starting at t = 0.
+        stop: called with the log so far (:class:`Run`'s arrays) every ``check_period`` [s] of
+            simulated time (at multiples of it); True ends the run there (``Run.stopped_at``).
     """
     duration = scenario.duration if duration is None else duration
-    built = build_diagram(scenario, meshcat=meshcat)
-    simulator = make_simulator(built)
-    plant = built.plant
-    root = simulator.get_mutable_context()
-    plant_context = plant.GetMyContextFromRoot(root)
+    if built is None:
+        built = build_diagram(scenario, meshcat=meshcat)
+    bar = (
+        progress
+        if isinstance(progress, Progress)
+        else Progress(duration, "s simulated", enabled=bool(progress), label=scenario.name)
+    )
+    session = _Session(built, scenario, start, bar)
     if built.visualizer is not None:
         built.visualizer.StartRecording(set_transforms_while_recording=False)
-
-    bar = _Progress(duration, progress)
-    fall: dict = {}
-
-    def monitor(context) -> EventStatus:
-        x = plant.GetPositionsAndVelocities(plant_context)
-        cause = _fall_check(x[: model.NQ], x[model.NQ :], scenario)
-        t = context.get_time()
-        bar.update(t)
-        if cause is not None and not fall:
-            fall["time"] = t
-            fall["cause"] = cause
-            if scenario.fall.stop_on_fall:
-                return EventStatus.ReachedTermination(None, f"fall: {cause}")
-        return EventStatus.Succeeded()
-
-    simulator.set_monitor(monitor)
+    collector = LogCollector(built)
+    stopped_at = None
     wall0 = time.perf_counter()
-    try:
-        simulator.AdvanceTo(duration)
-    except RuntimeError as err:  # a solver failure is a numerical fault, reported as a fall
-        fall.setdefault("time", root.get_time())
-        fall.setdefault("cause", "non_finite_state")
-        fall["error"] = str(err)
+    if stop is None:
+        session.advance_to(duration)
+    else:
+        k = math.floor(session.time / check_period) + 1
+        while not session.fallen():
+            t_next = min(k * check_period, duration)
+            session.advance_to(t_next)
+            if session.fallen() or t_next >= duration:
+                break
+            if stop(collector.update(session.root)):
+                stopped_at = session.time
+                break
+            k += 1
     wall = time.perf_counter() - wall0
+    bar.update(session.time)
     bar.close()
     if built.visualizer is not None:
         built.visualizer.StopRecording()
         built.visualizer.PublishRecording()
 
-    arrays = collect_arrays(built, root)
+    arrays = collector.update(session.root)
     other = arrays.pop("_other_contacts")
+    fall = session.fall
     if not fall and np.any(other > 0):
         k = int(np.argmax(other > 0))
         fall.update(time=float(arrays["t"][k]), cause="non_foot_contact")
@@ -168,63 +284,100 @@ def run(
         fall_cause=fall.get("cause"),
         wall_time=wall,
         built=built,
+        stopped_at=stopped_at,
     )
 
 
 def collect_arrays(built: BuiltDiagram, root_context) -> dict[str, np.ndarray]:
     """Read every logger into arrays on one time base (see :class:`Run`)."""
-    logs = {name: sink.FindLog(root_context) for name, sink in built.loggers.items()}
-    state = logs["state"]
-    t = state.sample_times().copy()
-    n = len(t)
+    return LogCollector(built).update(root_context)
 
-    def data(name: str, width: int) -> np.ndarray:
-        if name not in logs:
-            return np.full((n, width), np.nan)
-        d = logs[name].data().T
-        return d[:n].reshape(n, width) if len(d) >= n else np.full((n, width), np.nan)
 
-    x = state.data().T
-    q = x[:, : model.NQ].copy()
-    v = x[:, model.NQ :].copy()
-    feet = np.array([model.foot_points(qi) for qi in q]).reshape(n, 2, 2)
-    com = np.array([model.com_position(qi) for qi in q]).reshape(n, 2)
-    forces = data("foot_forces", 4)
-    plan = data("planner_state", NSTATE)
-    stance_raw = plan[:, S["stance"]]
-    stance = np.where(np.isnan(stance_raw), model.RIGHT, stance_raw).astype(np.int8)
-    stance_foot_x = feet[np.arange(n), stance, 0]
-    height = built.scenario.planner.height
-    planner = built.systems.get("lip_planner")
-    if planner is None or "planner_state" not in logs or len(logs["planner_state"].data().T) < n:
-        planner_energy = np.full(n, np.nan)
-    else:  # the planner's orbit_energy output at each sample, from the logged states
-        planner_energy = planner.energy_series(x, plan)
-    energy = np.array(
-        [
-            lip.orbit_energy(q[i, model.Q_X] - stance_foot_x[i], v[i, model.Q_X], height)
-            for i in range(n)
-        ]
-    )
-    return {
-        "t": t,
-        "q": q,
-        "v": v,
-        "tau": data("tau", model.NU),
-        "hip_xy": q[:, [model.Q_X, model.Q_Z]].copy(),
-        "foot_right_xy": feet[:, model.RIGHT, :].copy(),
-        "foot_left_xy": feet[:, model.LEFT, :].copy(),
-        "com_xy": com,
-        "force_right": forces[:, 0:2].copy(),
-        "force_left": forces[:, 2:4].copy(),
-        "push": data("push", 2),
-        "stance": stance,
-        "stance_foot_x": stance_foot_x,
-        "step_lengths": plan[:, [S["L_prev"], S["L_des"]]],
-        "orbit_energy": energy,
-        "planner_energy": planner_energy,
-        "_other_contacts": data("other_contacts", 1)[:, 0],
-    }
+class LogCollector:
+    """Reads a diagram's loggers into a :class:`Run`'s arrays, again and again as the run goes
+    on: the quantities computed per sample (foot points, COM, the orbit energies) are computed
+    once for each new sample, so the arrays of every call equal those of one call at the end."""
+
+    _PER_SAMPLE = ("feet", "com", "planner_energy", "energy")
+
+    def __init__(self, built: BuiltDiagram) -> None:
+        self.built = built
+        self._n = 0
+        self._rows: dict[str, list[np.ndarray]] = {k: [] for k in self._PER_SAMPLE}
+        self._planner_ok: bool | None = None
+
+    def update(self, root_context) -> dict[str, np.ndarray]:
+        """The arrays of every sample logged so far in ``root_context``."""
+        built = self.built
+        logs = {name: sink.FindLog(root_context) for name, sink in built.loggers.items()}
+        state = logs["state"]
+        t = state.sample_times().copy()
+        n = len(t)
+
+        def data(name: str, width: int) -> np.ndarray:
+            if name not in logs:
+                return np.full((n, width), np.nan)
+            d = logs[name].data().T
+            return d[:n].reshape(n, width) if len(d) >= n else np.full((n, width), np.nan)
+
+        x = state.data().T
+        q = x[:, : model.NQ].copy()
+        v = x[:, model.NQ :].copy()
+        forces = data("foot_forces", 4)
+        plan = data("planner_state", NSTATE)
+        stance_raw = plan[:, S["stance"]]
+        stance = np.where(np.isnan(stance_raw), model.RIGHT, stance_raw).astype(np.int8)
+        planner = built.systems.get("lip_planner")
+        planner_ok = not (
+            planner is None
+            or "planner_state" not in logs
+            or len(logs["planner_state"].data().T) < n
+        )
+        if planner_ok != self._planner_ok or n < self._n:  # start over (does not happen in a run)
+            self._n = 0
+            self._rows = {k: [] for k in self._PER_SAMPLE}
+            self._planner_ok = planner_ok
+        a, rows = self._n, self._rows
+        m = n - a
+        feet_new = np.array([model.foot_points(qi) for qi in q[a:]]).reshape(m, 2, 2)
+        rows["feet"].append(feet_new)
+        rows["com"].append(np.array([model.com_position(qi) for qi in q[a:]]).reshape(m, 2))
+        if planner_ok:  # the planner's orbit_energy output at each sample, from the logged states
+            rows["planner_energy"].append(planner.energy_series(x[a:], plan[a:]))
+        else:
+            rows["planner_energy"].append(np.full(m, np.nan))
+        sfx_new = feet_new[np.arange(m), stance[a:], 0]
+        height = built.scenario.planner.height
+        rows["energy"].append(
+            np.array(
+                [
+                    lip.orbit_energy(q[i, model.Q_X] - sfx_new[i - a], v[i, model.Q_X], height)
+                    for i in range(a, n)
+                ]
+            )
+        )
+        self._n = n
+        feet = np.concatenate(rows["feet"]).reshape(n, 2, 2)
+        stance_foot_x = feet[np.arange(n), stance, 0]
+        return {
+            "t": t,
+            "q": q,
+            "v": v,
+            "tau": data("tau", model.NU),
+            "hip_xy": q[:, [model.Q_X, model.Q_Z]].copy(),
+            "foot_right_xy": feet[:, model.RIGHT, :].copy(),
+            "foot_left_xy": feet[:, model.LEFT, :].copy(),
+            "com_xy": np.concatenate(rows["com"]).reshape(n, 2),
+            "force_right": forces[:, 0:2].copy(),
+            "force_left": forces[:, 2:4].copy(),
+            "push": data("push", 2),
+            "stance": stance,
+            "stance_foot_x": stance_foot_x,
+            "step_lengths": plan[:, [S["L_prev"], S["L_des"]]],
+            "orbit_energy": np.concatenate(rows["energy"]).reshape(n),
+            "planner_energy": np.concatenate(rows["planner_energy"]).reshape(n),
+            "_other_contacts": data("other_contacts", 1)[:, 0],
+        }
 
 
 def extract_steps(arrays: dict[str, np.ndarray]) -> list[dict]:

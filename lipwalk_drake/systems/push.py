@@ -21,6 +21,9 @@ class TorsoPushSource(LeafSystem):
     """Applies the scenario's pushes at the torso COM (0.1 m above the hip, Table 1).
 
     Each push is a constant world-frame force [fx, fz] in N over [start, start + duration) s.
+    The pushes are a numeric parameter of the context, [start, end, fx, fz] per push (default:
+    the constructor's), so one diagram serves runs that differ only in their pushes
+    (:meth:`set_pushes`; a sweep continues a saved state with another push).
 
     Output ports:
         spatial_forces: list of ExternallyAppliedSpatialForce for the plant's
@@ -34,28 +37,58 @@ class TorsoPushSource(LeafSystem):
             (float(p.start), float(p.start + p.duration), float(p.force_x), float(p.force_z))
             for p in pushes
         ]
+        self._param = self.DeclareNumericParameter(  # its index
+            BasicVector(np.array(self._pushes, dtype=float).reshape(-1))
+        )
         self._body_index = plant.GetBodyByName(TORSO_BODY).index()
         self.DeclareAbstractOutputPort(
             "spatial_forces",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_spatial,
-            prerequisites_of_calc={self.time_ticket()},
+            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()},
         )
         self.DeclareVectorOutputPort(
-            "push_force_W", 2, self._calc_vector, prerequisites_of_calc={self.time_ticket()}
+            "push_force_W",
+            2,
+            self._calc_vector,
+            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()},
         )
 
-    def force_at(self, t: float) -> tuple[float, float]:
-        """Total push force [fx, fz] in N at time t [s]."""
+    def force_at(self, t: float, pushes=None) -> tuple[float, float]:
+        """Total push force [fx, fz] in N at time t [s] (of the constructor's pushes, or of
+        ``pushes``: (start, end, fx, fz) tuples)."""
         fx = fz = 0.0
-        for t0, t1, px, pz in self._pushes:
+        for t0, t1, px, pz in self._pushes if pushes is None else pushes:
             if t0 - _TIME_TOL <= t < t1 - _TIME_TOL:
                 fx += px
                 fz += pz
         return fx, fz
 
+    def set_pushes(self, context: Context, pushes: Sequence) -> None:
+        """Give ``context`` (this system's) other pushes, as many as the constructor's."""
+        flat = [
+            x
+            for p in pushes
+            for x in (
+                float(p.start),
+                float(p.start + p.duration),
+                float(p.force_x),
+                float(p.force_z),
+            )
+        ]
+        param = context.get_mutable_numeric_parameter(self._param)
+        if len(flat) != param.size():
+            raise ValueError(
+                f"{len(pushes)} pushes for a push source built with {param.size() // 4}"
+            )
+        param.SetFromVector(np.array(flat, dtype=float))
+
+    def _pushes_of(self, context: Context) -> list:
+        p = context.get_numeric_parameter(self._param).value().tolist()
+        return [p[i : i + 4] for i in range(0, len(p), 4)]
+
     def _calc_spatial(self, context: Context, output: AbstractValue) -> None:
-        fx, fz = self.force_at(context.get_time())
+        fx, fz = self.force_at(context.get_time(), self._pushes_of(context))
         if fx == 0.0 and fz == 0.0:
             output.set_value([])  # no push now: nothing to apply (the common, cheap case)
             return
@@ -66,4 +99,4 @@ class TorsoPushSource(LeafSystem):
         output.set_value([push])
 
     def _calc_vector(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self.force_at(context.get_time()))
+        output.SetFromVector(self.force_at(context.get_time(), self._pushes_of(context)))
