@@ -240,3 +240,10 @@ def test_the_checker_reads_every_kind_of_import(tmp_path, source, expected):
     known = set(package_modules())
     found = [t for t, _ in imports_of("lipwalk_drake.analysis.mod", path, known)]
     assert expected in found
+
+
+def test_no_module_is_over_600_lines():
+    long = {
+        m: n for m, p in package_modules().items() if (n := len(p.read_text().splitlines())) > 600
+    }
+    assert not long, f"split these by job: {long}"

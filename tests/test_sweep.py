@@ -265,3 +265,127 @@ def test_cli_rejects_a_bad_grid(capsys):
     args = p.parse_args(["sweep", "paper_edes05", "--grid", "phase=2"])
     assert args.func(args) == 2
     assert "phase" in capsys.readouterr().err
+
+
+# --- saved states and early verdicts -------------------------------------------------------------
+
+
+def _same_logs(a: dict, b: dict) -> list[str]:
+    """The names of the arrays that differ (shape or any bit; NaN equal to NaN)."""
+    return [
+        k
+        for k in sorted(set(a) | set(b))
+        if k not in a
+        or k not in b
+        or a[k].shape != b[k].shape
+        or not np.array_equal(a[k], b[k], equal_nan=True)
+    ]
+
+
+@pytest.mark.slow
+def test_a_cell_started_from_the_saved_state_logs_what_a_run_from_zero_logs():
+    from lipwalk_drake.analysis.sweep import tasks
+    from lipwalk_drake.scenario import load_scenario
+    from lipwalk_drake.simulate import run
+
+    tasks.clear_prefixes()
+    # onsets on the 1 ms grid and off it; the later one first, so the earlier one is paused
+    # from t = 0 again and the last continues the earlier snapshot
+    for onset, force in ((1.2, -80.0), (0.9005, 120.0), (1.05, 60.0)):
+        push = f"pushes=[{{force_x: {force}, force_z: 0.0, start: {onset}, duration: 0.1}}]"
+        cell = load_scenario("paper_edes05", ["output.meshcat=false", push, "duration=1.6"])
+        direct = run(cell, progress=False)
+        prefix = tasks._prefix_for(cell)
+        start = prefix.state_before(onset)
+        assert start.time < onset - 1e-9 and not start.fall
+        resumed = run(cell, progress=False, built=prefix.built, start=start)
+        assert _same_logs(resumed.arrays, direct.arrays) == [], onset
+        assert (resumed.fell, resumed.fall_time, resumed.steps) == (
+            direct.fell,
+            direct.fall_time,
+            direct.steps,
+        )
+        chunked = run(cell, progress=False, built=prefix.built, start=start, stop=lambda a: False)
+        assert _same_logs(chunked.arrays, direct.arrays) == [] and chunked.stopped_at is None
+        assert float(np.max(np.abs(direct.arrays["push"][:, 0]))) == abs(force)
+    assert len(tasks._PREFIXES) == 1 and len(prefix.snapshots) == 3
+    tasks.clear_prefixes()
+
+
+@pytest.mark.slow
+def test_the_early_verdict_is_the_full_runs(base_scenario, tmp_path):
+    from lipwalk_drake.analysis.measures import SLIP_MAX
+    from lipwalk_drake.analysis.sweep.tasks import EARLY_STOP_STEPS
+
+    grid = sweep.parse_grid(["magnitude=0,60,150", "phase=0.3", "direction=forward,backward"])
+    kw = dict(after=2.0, post=2.6, ref_span=1.5, progress=False, workers=2)
+    early = sweep.run_sweep(base_scenario, grid, tmp_path / "early.csv", **kw).rows
+    full = sweep.run_sweep(base_scenario, grid, tmp_path / "full.csv", early_stop=0, **kw).rows
+
+    def verdict(r):
+        inside = float(r["peak_friction_ratio"]) <= 0.4 and float(r["max_slip"]) < SLIP_MAX
+        return r["survived"], r["recovery_steps"], inside, r["fall_cause"], r["fall_time"]
+
+    decided = [r for r in early if r["note"].startswith("decided")]
+    assert decided, "no cell was decided early: the test would prove nothing"
+    assert all(f"{EARLY_STOP_STEPS} stances" in r["note"] for r in decided)
+    for e, f in zip(early, full, strict=True):
+        assert verdict(e) == verdict(f), (e, f)
+        assert e["onset"] == f["onset"] and e["e_push"] == f["e_push"]
+    assert {r["base"] for r in early}.isdisjoint({r["base"] for r in full})
+
+
+class FakeExecutor(sweep.SerialExecutor):
+    """Answers the sweep's tasks without simulating."""
+
+    def submit(self, fn, /, *args, **kwargs):
+        fut = cf.Future()
+        if fn is sweep.reference_task:
+            fut.set_result({"ok": True, "cause": "", "t0": 2.0, "t1": 2.4, "phases": [0.0]})
+        else:
+            fut.set_result({k: 0.0 for k in sweep.RESULT_COLUMNS if k != "note"})
+        return fut
+
+
+def test_progress_counts_the_cells_asked_for_not_the_reference(base_scenario, tmp_path):
+    import io
+
+    from lipwalk_drake.progress import Progress
+
+    grid = sweep.parse_grid(["magnitude=0,50", "phase=0.1,0.2"])
+    out = tmp_path / "s.csv"
+    for expected in (4, 1):  # all four cells; then, one row removed, only that one
+        text = io.StringIO()
+        bar = Progress(0, "cells", stream=text, interval=0.0, label="sweep")
+        res = sweep.run_sweep(base_scenario, grid, out, executor=FakeExecutor(), progress=bar)
+        assert res.ran == expected and bar.total == expected and bar.done == expected
+        lines = text.getvalue().splitlines()
+        assert lines[-1].startswith(f"sweep: {expected}/{expected} cells")
+        assert all("nan" not in ln and f"/{expected} cells" in ln for ln in lines)
+        rows = out.read_text().splitlines()
+        out.write_text("\n".join(rows[:-1]) + "\n")
+
+
+def test_the_heat_map_title_fits_in_the_figure():
+    from lipwalk_drake.analysis.sweep.plots import sweep_figures
+
+    rows = [
+        {
+            "e_des": "0.5",
+            "direction": "forward",
+            "duration": "0.1",
+            "mu": "0.4",
+            "phase": ph,
+            "magnitude": mag,
+            "survived": "1",
+            "recovery_steps": "1.0",
+            "base": "b",
+        }
+        for ph in ("0.1", "0.5")
+        for mag in ("50", "100")
+    ]
+    for rs in (rows, rows + [{**r, "direction": "backward"} for r in rows]):
+        fig = sweep_figures(rs, {})["0.5"]
+        fig.canvas.draw()
+        box = fig.get_suptitle() and fig._suptitle.get_window_extent()
+        assert box.x0 >= 0 and box.x1 <= fig.bbox.width and box.y1 <= fig.bbox.height

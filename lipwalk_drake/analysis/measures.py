@@ -22,6 +22,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
 __all__ = [
     "FZ_LOADED",
+    "SLIP_MAX",
     "TOUCHDOWN_WINDOW",
     "LipGeometry",
     "e_max_of",
@@ -32,6 +33,7 @@ __all__ = [
     "nanmax",
     "push_intervals",
     "recovery_steps",
+    "stance_flags",
     "stance_force",
     "step_energies",
     "step_table",
@@ -41,6 +43,9 @@ __all__ = [
 FZ_LOADED = 20.0
 #: Touchdown transient [s] left out of per-step energies and friction ratios.
 TOUCHDOWN_WINDOW = 0.03
+#: Sliding target [m]: the stance foot's material contact point moves less than this in every
+#: stance (the walking targets of issue 3).
+SLIP_MAX = 0.002
 
 
 class LipGeometry(NamedTuple):
@@ -240,3 +245,32 @@ def measure(arrays: dict[str, np.ndarray], t_from: float = 0.0) -> dict[str, flo
     ratio[t < t_from] = np.nan
     slip = metrics.stance_slips(arrays, model.FOOT_RADIUS, FZ_LOADED, t_from)
     return {"peak_friction_ratio": nanmax(ratio), "max_slip": nanmax(slip)}
+
+
+def stance_flags(
+    arrays: dict[str, np.ndarray], t_from: float, target: float, tol: float, mu: float
+) -> list[bool]:
+    """Per complete stance that begins at or after ``t_from`` [s]: whether it is inside every
+    target. The stance's mean energy (:func:`step_energies`) is within ``tol`` [J/kg] of
+    ``target``, its sliding is below :data:`SLIP_MAX`, and its peak |Fx|/Fz on the loaded
+    stance foot outside the touchdown windows is at most ``mu`` (:func:`measure`'s quantities,
+    stance by stance)."""
+    t = arrays["t"]
+    segs = metrics.step_segments(arrays["stance"])[:-1]
+    if not segs:
+        return []
+    _, _, energies = step_energies(arrays)
+    ratio = metrics.consistency_ratio(arrays, TOUCHDOWN_WINDOW, FZ_LOADED)
+    loaded = metrics.stance_foot_force(arrays)[:, 1] > FZ_LOADED
+    slip = metrics.stance_slip(
+        metrics.stance_material_point_x(arrays, model.FOOT_RADIUS), segs, loaded
+    )
+    flags = []
+    for (a, b), e, sl in zip(segs, energies, slip, strict=True):
+        if t[a] < t_from:
+            continue
+        e_ok = bool(np.isfinite(e) and abs(e - target) <= tol)
+        slip_ok = not (sl >= SLIP_MAX)
+        fric_ok = not (nanmax(ratio[a:b]) > mu)
+        flags.append(e_ok and slip_ok and fric_ok)
+    return flags

@@ -10,6 +10,7 @@ from lipwalk_drake.analysis.executor import add_executor_arguments
 from lipwalk_drake.analysis.sweep.grid import GRID_KEYS, parse_grid
 from lipwalk_drake.analysis.sweep.plots import plot_sweep
 from lipwalk_drake.analysis.sweep.run import run_sweep
+from lipwalk_drake.analysis.sweep.tasks import EARLY_STOP_STEPS
 
 __all__ = ["add_subparser", "main"]
 
@@ -55,6 +56,12 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         default=3.0,
         help="simulated time of each unpushed reference after --after [s] (default 3)",
     )
+    p.add_argument(
+        "--no-early-stop",
+        action="store_true",
+        help="simulate every cell --post seconds (default: a cell ends once "
+        f"{EARLY_STOP_STEPS} stances after the push are inside every target, or it falls)",
+    )
     p.add_argument("--no-plot", action="store_true", help="skip the heat maps")
     add_executor_arguments(p)
     p.set_defaults(func=main)
@@ -83,6 +90,7 @@ def main(args: argparse.Namespace) -> int:
             post=args.post,
             tol=args.tol,
             ref_span=args.ref_span,
+            early_stop=0 if args.no_early_stop else EARLY_STOP_STEPS,
             progress=not args.quiet,
         )
     except (ValueError, ScenarioError) as err:

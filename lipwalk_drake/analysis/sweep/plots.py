@@ -14,11 +14,12 @@ from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
+from matplotlib.figure import Figure
 
 from lipwalk_drake import lip, model
 from lipwalk_drake.analysis.sweep.grid import direction_angle
 
-__all__ = ["bound_magnitude", "plot_sweep"]
+__all__ = ["bound_magnitude", "plot_sweep", "sweep_figures"]
 
 
 def bound_magnitude(
@@ -55,26 +56,20 @@ def _edges(values: np.ndarray) -> np.ndarray:
     return np.concatenate(([v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]))
 
 
-def plot_sweep(rows: Sequence[dict], refs: dict, out_prefix: str | Path) -> list[Path]:
-    """One PNG heat map per E_des: magnitude x phase per (direction, duration, mu), the bound
-    drawn over it. Colour: steps until the energy is back (fell: red, no recovery: grey).
-
-    Returns the written files ``<out_prefix>_edes<E>.png``.
-    """
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+def sweep_figures(rows: Sequence[dict], refs: dict) -> dict[str, Figure]:
+    """One heat map per E_des (its text as in the CSV): magnitude x phase per (direction,
+    duration, mu), the bound drawn over it. Colour: steps until the energy is back (fell: red,
+    no recovery: grey)."""
     from matplotlib.colors import ListedColormap
 
-    written: list[Path] = []
-    out_prefix = Path(out_prefix)
+    figures: dict[str, Figure] = {}
     by_e: dict[str, list[dict]] = {}
     for r in rows:
         by_e.setdefault(r["e_des"], []).append(r)
     for e_des, er in by_e.items():
         panels = list(dict.fromkeys((r["direction"], r["duration"], r["mu"]) for r in er))
-        fig, axs = plt.subplots(1, len(panels), figsize=(5.0 * len(panels), 4.2), squeeze=False)
+        fig = Figure(figsize=(max(5.0 * len(panels), 6.4), 4.6), layout="constrained")
+        axs = fig.subplots(1, len(panels), squeeze=False)
         for ax, (direction, duration, mu) in zip(axs[0], panels):
             pr = [
                 r
@@ -131,18 +126,28 @@ def plot_sweep(rows: Sequence[dict], refs: dict, out_prefix: str | Path) -> list
                 ph, fb = bound_magnitude(ref, direction, float(duration), ref["e_max"], ref["z0"])
                 ax.plot(ph, fb, "k--", lw=1.5, label="LIP bound")
                 ax.set_ylim(_edges(mags)[0], _edges(mags)[-1])
+                ax.set_xlim(_edges(phases)[0], _edges(phases)[-1])
                 ax.legend(loc="upper right", fontsize=8)
             ax.set_xlabel("push onset, phase of the step [-]")
             ax.set_ylabel("push magnitude [N]")
             ax.set_title(f"{direction}, {float(duration):g} s, mu {float(mu):g}", fontsize=10)
+        # Two short lines, laid out with the axes (constrained layout): a one-line title wider
+        # than a single panel's figure was cut at both edges.
         fig.suptitle(
-            f"push recovery, E_des = {float(e_des):g} J/kg "
-            "(digits: steps until |E - E_target| <= tol; F fell; - not recovered)",
+            f"push recovery, E_des = {float(e_des):g} J/kg\n"
+            "digits: steps until |E - E_target| <= tol;  F: fell;  -: not recovered",
             fontsize=10,
         )
-        fig.tight_layout()
+        figures[e_des] = fig
+    return figures
+
+
+def plot_sweep(rows: Sequence[dict], refs: dict, out_prefix: str | Path) -> list[Path]:
+    """Write :func:`sweep_figures` as ``<out_prefix>_edes<E>.png``; returns the files."""
+    out_prefix = Path(out_prefix)
+    written: list[Path] = []
+    for e_des, fig in sweep_figures(rows, refs).items():
         path = out_prefix.with_name(f"{out_prefix.name}_edes{float(e_des):g}.png")
         fig.savefig(path, dpi=110)
-        plt.close(fig)
         written.append(path)
     return written

@@ -5,7 +5,8 @@ skipped) and the reference cache beside it (``<out>.refs.json``).
 The phase is exact: for every (E_des, mu) a *reference* run without pushes is simulated first;
 its first touchdown at or after ``after`` seconds starts the pushed step, and since the
 simulation is deterministic every pushed run is identical to the reference up to the onset
-``t_on = t_k + phase (t_k+1 - t_k)``.
+``t_on = t_k + phase (t_k+1 - t_k)``. Cells are submitted in order of their onset, so that each
+worker's saved states before the pushes (:mod:`.tasks`) are continued forward, never redone.
 """
 
 from __future__ import annotations
@@ -21,7 +22,7 @@ from pathlib import Path
 from lipwalk_drake.analysis.executor import executor_for
 from lipwalk_drake.analysis.sweep.grid import direction_angle, grid_cells
 from lipwalk_drake.analysis.sweep.table import COLUMNS, KEY_COLUMNS, RESULT_COLUMNS
-from lipwalk_drake.analysis.sweep.tasks import cell_task, reference_task
+from lipwalk_drake.analysis.sweep.tasks import EARLY_STOP_STEPS, cell_task, reference_task
 from lipwalk_drake.analysis.table import append_csv, fmt, read_table, row_key, write_csv
 from lipwalk_drake.progress import Progress
 
@@ -55,6 +56,8 @@ class SweepPlan:
     after: float
     post: float
     tol: float
+    early_stop: int = EARLY_STOP_STEPS  # stances inside the targets that decide a cell; 0: off
+    share_prefix: bool = True
 
     def ref_id(self, key: RefKey) -> str:
         """The reference's key in ``<out>.refs.json``."""
@@ -87,13 +90,32 @@ class SweepPlan:
             ],
         )
         validate(cs)
-        return {"yaml": dump_scenario(cs), "onset": onset, "push_duration": dur, "tol": self.tol}
+        return {
+            "yaml": dump_scenario(cs),
+            "onset": onset,
+            "push_duration": dur,
+            "tol": self.tol,
+            "early_stop": self.early_stop,
+            "share_prefix": self.share_prefix,
+        }
 
 
 def plan_sweep(
-    scenario, grid: dict[str, list[str]], *, after: float, post: float, tol: float, ref_span: float
+    scenario,
+    grid: dict[str, list[str]],
+    *,
+    after: float,
+    post: float,
+    tol: float,
+    ref_span: float,
+    early_stop: int = EARLY_STOP_STEPS,
+    share_prefix: bool = True,
 ) -> SweepPlan:
     """The cells of ``grid`` on ``scenario`` and their references (see :func:`run_sweep`).
+
+    The ``base`` column hashes the base scenario and the settings that change a cell's
+    results: ``after``, ``post``, ``tol``, ``ref_span`` and, when on, the early verdict (whose
+    measures cover a shorter window); the shared prefix changes nothing and is not in it.
 
     Raises:
         ScenarioError: a reference scenario is invalid.
@@ -102,9 +124,10 @@ def plan_sweep(
 
     base = apply_overrides(scenario, ["output.meshcat=false", "pushes=[]"])
     base_text = dump_scenario(base)
-    base_id = hashlib.sha1(
-        f"{base_text}|{after!r}|{post!r}|{tol!r}|{ref_span!r}".encode()
-    ).hexdigest()[:10]
+    settings = f"{base_text}|{after!r}|{post!r}|{tol!r}|{ref_span!r}"
+    if early_stop:
+        settings += f"|early_stop={int(early_stop)}"
+    base_id = hashlib.sha1(settings.encode()).hexdigest()[:10]
     default_duration = scenario.pushes[0].duration if scenario.pushes else 0.1
     axes, cells = grid_cells(
         grid,
@@ -124,7 +147,9 @@ def plan_sweep(
         s.duration = after + ref_span
         validate(s)
         ref_scenarios[(e, m)] = s
-    return SweepPlan(base_id, cells, ref_keys, ref_scenarios, after, post, tol)
+    return SweepPlan(
+        base_id, cells, ref_keys, ref_scenarios, after, post, tol, int(early_stop), share_prefix
+    )
 
 
 class _Runner:
@@ -157,6 +182,7 @@ class _Runner:
 
     def submit_cells(self, ex: cf.Executor, k: RefKey) -> None:
         ref = self.refs[self.plan.ref_id(k)]
+        payloads = []
         for c in self.todo:
             if (c["e_des"], c["mu"]) != k:
                 continue
@@ -164,7 +190,8 @@ class _Runner:
                 self.write_failed(c, ref)
                 self.bar.advance()
                 continue
-            p = self.plan.cell_payload(c, ref)
+            payloads.append((c, self.plan.cell_payload(c, ref)))
+        for c, p in sorted(payloads, key=lambda cp: cp[1]["onset"]):  # stable: grid order
             self.pending[ex.submit(cell_task, p)] = ("cell", c, p["onset"])
 
     def finished(self, ex: cf.Executor, fut: cf.Future, info: tuple) -> None:
@@ -215,6 +242,8 @@ def run_sweep(
     post: float = 3.0,
     tol: float = 0.05,
     ref_span: float = 3.0,
+    early_stop: int = EARLY_STOP_STEPS,
+    share_prefix: bool = True,
     progress: bool | Progress = True,
 ) -> SweepResult:
     """Run every cell of ``grid`` on ``scenario`` not yet in the CSV ``out``; return all rows.
@@ -232,24 +261,37 @@ def run_sweep(
         tol: energy tolerance of ``recovery_steps`` [J/kg].
         ref_span: simulated time of the reference runs after ``after`` [s] (must hold the
             pushed step and the next touchdown).
+        early_stop: a cell ends once this many complete stances after the push are each
+            inside every target (:data:`~.tasks.EARLY_STOP_STEPS`); 0 simulates every cell
+            ``post`` seconds.
+        share_prefix: start cells from the saved state before their push (same logs).
         progress: show progress (counting the cells to run), or the
-            :class:`~lipwalk_drake.progress.Progress` to advance.
+            :class:`~lipwalk_drake.progress.Progress` to add them to and advance.
 
     Raises:
         ScenarioError: a cell's scenario is invalid (checked before anything runs).
     """
     out = Path(out)
     out.parent.mkdir(parents=True, exist_ok=True)
-    plan = plan_sweep(scenario, grid, after=after, post=post, tol=tol, ref_span=ref_span)
+    plan = plan_sweep(
+        scenario,
+        grid,
+        after=after,
+        post=post,
+        tol=tol,
+        ref_span=ref_span,
+        early_stop=early_stop,
+        share_prefix=share_prefix,
+    )
     order = {row_key(c, KEY_COLUMNS): i for i, c in enumerate(plan.cells)}
     existing = read_table(out)
     done = {row_key(r, KEY_COLUMNS) for r in existing}
     todo = [c for c in plan.cells if row_key(c, KEY_COLUMNS) not in done]
-    bar = (
-        progress
-        if isinstance(progress, Progress)
-        else Progress(len(todo), "cells", enabled=bool(progress), label="sweep")
-    )
+    if isinstance(progress, Progress):
+        bar = progress
+        bar.add_total(len(todo))
+    else:
+        bar = Progress(len(todo), "cells", enabled=bool(progress), label="sweep")
     runner = _Runner(plan, out, todo, bar)
     with executor_for(executor, workers, scheduler) as ex:
         runner.run(ex)
