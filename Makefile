@@ -4,7 +4,7 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 
-.PHONY: run test lint format clean bench soak
+.PHONY: run test lint format clean bench soak suite
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -38,3 +38,11 @@ bench: $(STAMP)
 ## make soak: 60 s walks at both paper energies, periodicity judged from the logs
 soak: $(STAMP)
 	$(BIN)/python benchmarks/soak.py
+
+## make suite: the held-out generalization suite (seed 2026, 100 cases: report on it, never tune on
+## it) and the push basin of paper_edes05; benchmarks, not tests (out/suite_seed2026.*,
+## out/sweep_paper_edes05_basin.csv and its heat map)
+suite: $(STAMP)
+	$(BIN)/lipwalk suite --seed 2026 --n 100
+	$(BIN)/lipwalk sweep paper_edes05 --grid magnitude=0:200:11 --grid phase=0:0.95:20 \
+		--grid direction=forward,backward --out out/sweep_paper_edes05_basin.csv

@@ -87,9 +87,9 @@ def _parser() -> argparse.ArgumentParser:
         default=None,
         help="how many levels of subdiagrams to expand (default all)",
     )
-    from lipwalk_drake.analysis import limit_cycle, study, sweep
+    from lipwalk_drake.analysis import limit_cycle, study, suite, sweep
 
-    for module in (sweep, limit_cycle, study):
+    for module in (sweep, suite, limit_cycle, study):
         module.add_subparser(sub)
     return p
 

@@ -1,8 +1,9 @@
 """Generalization suite: seeded random scenarios over wide ranges, judged from their logs.
 
 ``lipwalk suite --seed S --n N`` samples N scenarios from the base scenario (default
-``paper_edes05``) with every parameter below drawn independently, runs them on the sweep's
-executor (local processes or Dask) and judges each run with
+``paper_edes05``) with every parameter below drawn independently, runs them on the analysis
+executor (:mod:`lipwalk_drake.analysis.executor`: local processes or Dask) and judges each run
+with
 :func:`lipwalk_drake.metrics.judge_walk` against the walking targets:
 
 * no fall in 8 s;
@@ -29,6 +30,9 @@ A scenario whose push takes the LIP state beyond the bound the planner can recov
 the LIP model (post-push orbit energy above E_max, or a backward push that reverses the
 divergent component x + Tc xdot) is run and reported apart, not counted in the pass rate. A
 scenario the validation rejects (E_des above E_max for its mu) is reported apart too.
+
+Results go to ``out/suite_seed<S>.csv`` (``--out``; one row per case, resumed like a sweep:
+cases already there are not run again), with ``.json`` and ``.md`` beside it.
 """
 
 from __future__ import annotations
@@ -41,21 +45,29 @@ from pathlib import Path
 import numpy as np
 
 from lipwalk_drake import lip, metrics, model
+from lipwalk_drake.analysis.measures import SLIP_MAX
+from lipwalk_drake.progress import Progress
 
 __all__ = [
+    "COLUMNS",
     "ENERGY_TOL",
+    "KEY_COLUMNS",
     "SLIP_MAX",
     "SuiteCase",
+    "SuiteResult",
+    "add_subparser",
+    "default_out",
     "judge_case",
+    "main",
+    "run_suite",
     "sample_case",
     "sample_cases",
     "suite_task",
+    "summarize",
 ]
 
 #: Energy target: |per-step hip energy - E_des| over the last 3 s [J/kg].
 ENERGY_TOL = 0.15
-#: Sliding target: per stance [m].
-SLIP_MAX = 0.002
 #: Probability that a case has no push.
 P_NO_PUSH = 0.2
 
@@ -225,6 +237,99 @@ def suite_task(task: dict) -> dict:
     return out
 
 
+#: Columns of the suite's CSV that identify a case (the resume key).
+KEY_COLUMNS = ("seed", "index", "base", "overrides")
+#: Every column of the suite's CSV, with the type it is read back as.
+_TYPES: dict[str, type] = {
+    "seed": int,
+    "index": int,
+    "base": str,
+    "overrides": str,
+    "label": str,
+    "e_des": float,  # J/kg
+    "mu": float,
+    "push_force": float,  # N, + forward
+    "push_start": float,  # s
+    "contact_model": str,
+    "approximation": str,
+    "time_step": float,  # s
+    "torque_limit": float,  # N m
+    "valid": bool,
+    "error": str,
+    "passed": bool,
+    "recoverable": bool,
+    "fell": bool,
+    "fall_time": float,  # s
+    "fall_cause": str,
+    "steps": int,
+    "energy_error": float,  # J/kg
+    "friction_use": float,  # peak |Fx| / (mu Fz) outside the touchdown windows
+    "max_slip": float,  # m
+    "torque_use": float,  # peak |tau| / limit
+    "landing_vx": float,  # m/s
+    "landing_vz": float,  # m/s
+    "e_push": float,  # J/kg
+    "e_max": float,  # J/kg
+    "ok_walk": bool,
+    "ok_energy": bool,
+    "ok_friction": bool,
+    "ok_slip": bool,
+    "ok_torque": bool,
+    "wall_time": float,  # s
+}
+COLUMNS = tuple(_TYPES)
+
+
+def _plain(value: object) -> object:
+    return value.item() if isinstance(value, np.generic) else value
+
+
+def _json_ready(obj: object) -> object:
+    """Strict JSON: NaN and infinities as null."""
+    if isinstance(obj, dict):
+        return {k: _json_ready(v) for k, v in obj.items()}
+    if isinstance(obj, list):
+        return [_json_ready(v) for v in obj]
+    if isinstance(obj, float) and not math.isfinite(obj):
+        return None
+    return obj
+
+
+def _typed(row: dict[str, str]) -> dict:
+    """A CSV row back as the values :func:`suite_task` returned (missing ones left out)."""
+    out: dict = {}
+    for k, text in row.items():
+        kind = _TYPES.get(k, str)
+        if kind is str:
+            out[k] = text
+        elif text == "":
+            continue
+        elif kind is bool:
+            out[k] = text in ("1", "True", "true")
+        elif kind is int:
+            out[k] = int(text)
+        else:
+            out[k] = float(text)
+    return out
+
+
+@dc.dataclass
+class SuiteResult:
+    """What :func:`run_suite` returns: every case's result in case order, how many ran now
+    and were already in the CSV, the files written, and the tasks that raised (rerun to retry)."""
+
+    results: list[dict]
+    ran: int
+    skipped: int
+    files: dict[str, Path]
+    errors: list[str]
+
+
+def default_out(seed: int) -> Path:
+    """``out/suite_seed<S>.csv``."""
+    return Path("out") / f"suite_seed{int(seed)}.csv"
+
+
 def run_suite(
     seed: int,
     n: int,
@@ -232,23 +337,77 @@ def run_suite(
     overrides: list[str] | None = None,
     *,
     start: int = 0,
+    out: str | Path | None = None,
+    executor=None,
     workers: int | None = None,
     scheduler: str | None = None,
-    progress: bool = True,
-) -> list[dict]:
-    """Run cases ``start`` .. ``start + n - 1`` of suite ``seed``; results in case order."""
-    from lipwalk_drake.analysis.executor import make_executor, run_tasks
-    from lipwalk_drake.progress import Progress
+    progress: bool | Progress = True,
+) -> SuiteResult:
+    """Run cases ``start`` .. ``start + n - 1`` of suite ``seed`` that are not yet in the CSV
+    ``out`` (default :func:`default_out`), on ``executor`` or one from ``make_executor``.
 
-    tasks = [
-        {"seed": seed, "index": i, "base": base, "overrides": list(overrides or [])}
+    Writes ``out`` (one row per case, appended to as cases finish, rewritten in case order),
+    ``<out>.json`` (the cases and the summary numbers) and ``<out>.md`` (:func:`summarize`).
+    """
+    import json
+
+    from lipwalk_drake.analysis.executor import executor_for, run_tasks
+    from lipwalk_drake.analysis.table import append_csv, read_table, row_key, write_csv
+
+    out = Path(out) if out is not None else default_out(seed)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    ov = list(overrides or [])
+    ov_text = ";".join(ov)
+    keys = [
+        {"seed": str(seed), "index": str(i), "base": base, "overrides": ov_text}
         for i in range(start, start + n)
     ]
-    bar = Progress(len(tasks), "cases", enabled=progress, label="suite")
-    with make_executor(workers, scheduler) as ex:
-        results = run_tasks(ex, suite_task, tasks, bar)
+    order = {row_key(k, KEY_COLUMNS): i for i, k in enumerate(keys)}
+    existing = [r for r in read_table(out) if row_key(r, KEY_COLUMNS) in order]
+    others = [r for r in read_table(out) if row_key(r, KEY_COLUMNS) not in order]
+    done = {row_key(r, KEY_COLUMNS) for r in existing}
+    todo = [k for k in keys if row_key(k, KEY_COLUMNS) not in done]
+    tasks = [{"seed": seed, "index": int(k["index"]), "base": base, "overrides": ov} for k in todo]
+    if isinstance(progress, Progress):
+        bar = progress
+        bar.add_total(len(tasks))
+    else:
+        bar = Progress(len(tasks), "cases", enabled=bool(progress), label="suite")
+    new: list[dict] = []
+    errors: list[str] = []
+
+    def on_result(i: int, result: dict) -> None:
+        row = {**todo[i], **{k: _plain(v) for k, v in result.items()}}
+        new.append(row)
+        append_csv(out, row, COLUMNS)
+
+    with executor_for(executor, workers, scheduler) as ex:
+        try:
+            run_tasks(ex, suite_task, tasks, bar, on_result)
+        except Exception as err:  # noqa: BLE001 - reported; the finished cases are written
+            errors.append(f"{type(err).__name__}: {err}")
     bar.close()
-    return results
+    rows = others + existing + [{c: r.get(c, "") for c in COLUMNS} for r in new]
+    rows.sort(key=lambda r: order.get(row_key(r, KEY_COLUMNS), -1))
+    write_csv(out, rows, COLUMNS)
+    mine = [r for r in read_table(out) if row_key(r, KEY_COLUMNS) in order]
+    results = [_typed(r) for r in mine]
+    files = {"csv": out, "json": out.with_suffix(".json"), "markdown": out.with_suffix(".md")}
+    summary = summarize(results)
+    files["markdown"].write_text(summary + "\n")
+    counted = [r for r in results if r.get("valid") and r.get("recoverable", True)]
+    doc = {
+        "seed": seed,
+        "start": start,
+        "n": n,
+        "base": base,
+        "overrides": ov,
+        "counted": len(counted),
+        "passed": sum(1 for r in counted if r.get("passed")),
+        "cases": results,
+    }
+    files["json"].write_text(json.dumps(_json_ready(doc), indent=1, allow_nan=False) + "\n")
+    return SuiteResult(results, len(new), n - len(todo), files, errors)
 
 
 def summarize(results: list[dict]) -> str:
@@ -291,30 +450,67 @@ def summarize(results: list[dict]) -> str:
                 f"friction use Fx/(mu Fz): median {np.nanmedian(fu):.2f}, max {np.nanmax(fu):.2f}"
             )
             lines.append(f"torque use: median {np.median(tu):.2f}, max {np.max(tu):.2f}")
+            vx = np.array([r["landing_vx"] for r in counted if not r["fell"]])
+            vz = np.array([r["landing_vz"] for r in counted if not r["fell"]])
+            lines.append(
+                f"landing speed [m/s]: horizontal median {np.median(vx):.2f}, max "
+                f"{np.max(vx):.2f}; vertical median {np.median(vz):.2f}, max {np.max(vz):.2f}"
+            )
     return "\n".join(lines)
 
 
-def main_cli(argv: list[str] | None = None) -> int:
-    import argparse
-    import json
+def add_subparser(subparsers):
+    """Add ``lipwalk suite``; the command calls :func:`main`."""
+    from lipwalk_drake.analysis.executor import add_executor_arguments
 
-    p = argparse.ArgumentParser(prog="suite")
-    p.add_argument("--seed", type=int, required=True)
-    p.add_argument("--n", type=int, default=100)
-    p.add_argument("--start", type=int, default=0)
-    p.add_argument("--base", default="paper_edes05")
-    p.add_argument("--set", dest="overrides", action="append", default=[])
-    p.add_argument("--workers", type=int, default=None)
-    p.add_argument("--json", type=Path, default=None)
-    args = p.parse_args(argv)
-    res = run_suite(
-        args.seed, args.n, args.base, args.overrides, start=args.start, workers=args.workers
+    p = subparsers.add_parser(
+        "suite",
+        help="seeded random scenarios over wide ranges, judged by the walking targets",
+        description="Generalization suite: samples N scenarios of seed S (case i depends on "
+        "S and i only), runs them and judges each by metrics.judge_walk; prints a Markdown "
+        "table, the pass rate and the margins. Cases already in --out are not run again.",
     )
-    print(summarize(res))
-    if args.json:
-        args.json.write_text(json.dumps(res, indent=1, default=float))
-    return 0
+    p.add_argument("--seed", type=int, required=True, help="the suite's seed (required)")
+    p.add_argument("--n", type=int, default=100, help="number of cases (default 100)")
+    p.add_argument("--start", type=int, default=0, help="first case index (default 0)")
+    p.add_argument("--base", default="paper_edes05", help="base scenario (default paper_edes05)")
+    p.add_argument(
+        "--out",
+        type=Path,
+        default=None,
+        help="result CSV (default out/suite_seed<S>.csv; .json and .md beside it); resumed",
+    )
+    add_executor_arguments(p)
+    p.set_defaults(func=main)
+    return p
 
 
-if __name__ == "__main__":
-    sys.exit(main_cli())
+def main(args) -> int:
+    """``lipwalk suite``: 0 done, 1 a task raised (rerun to retry), 2 bad input."""
+    from lipwalk_drake.scenario import ScenarioError, load_scenario
+
+    if args.n < 0 or args.start < 0:
+        print("lipwalk suite: --n and --start must be >= 0", file=sys.stderr)
+        return 2
+    try:
+        load_scenario(args.base, [*args.overrides, "output.meshcat=false"])
+    except ScenarioError as err:
+        print(f"lipwalk suite: {err}", file=sys.stderr)
+        return 2
+    res = run_suite(
+        args.seed,
+        args.n,
+        args.base,
+        args.overrides,
+        start=args.start,
+        out=args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        progress=not args.quiet,
+    )
+    print(res.files["markdown"].read_text(), end="")
+    for kind, path in res.files.items():
+        print(f"  {kind}: {path}")
+    for e in res.errors:
+        print(f"lipwalk suite: a task failed (rerun to retry): {e}", file=sys.stderr)
+    return 1 if res.errors else 0
