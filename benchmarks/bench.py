@@ -10,7 +10,11 @@ Measured in one process, interleaved and repeated:
     systems' bodies doing nothing, replaying the closed loop's torques (same plant work);
   * the cost per call of each LeafSystem of the closed loop [us];
   * peak memory (resident set) of this process;
-  * sweep throughput in episodes per minute for 1 and 2 worker processes.
+  * sweep throughput in episodes per minute for 1 and 2 worker processes;
+  * the push map of issue 13: ``lipwalk sweep paper_edes05 --grid magnitude=0:190:20 --grid
+    phase=0:0.95:20 --workers 2`` (400 cells, into a fresh CSV) as wall time over the median
+    bare-plant 8 s run of this same bench run (``push_map_400_vs_bare_plant_8s: K``), and a
+    40-cell map with 1 and with 2 workers (the speed-up of the second worker).
 The last line is exactly ``closed_loop_vs_bare_plant: R``, R the median wall-time ratio.
 """
 
@@ -20,7 +24,9 @@ import argparse
 import os
 import resource
 import statistics
+import subprocess
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -76,12 +82,28 @@ def throughput(workers: int, episodes: int, duration: float) -> float:
     return 60.0 * episodes / wall
 
 
+PUSH_MAP = ["--grid", "magnitude=0:190:20", "--grid", "phase=0:0.95:20"]
+SMALL_MAP = ["--grid", "magnitude=0:190:4", "--grid", "phase=0:0.95:10"]
+
+
+def sweep_wall(grid: list[str], workers: int) -> float:
+    """Wall time [s] of ``lipwalk sweep paper_edes05 GRID --workers N`` into a fresh CSV (the
+    command as a user runs it: its own process, worker start-up included)."""
+    with tempfile.TemporaryDirectory() as tmp:
+        cmd = [sys.executable, "-m", "lipwalk_drake", "sweep", "paper_edes05", *grid]
+        cmd += ["--workers", str(workers), "--out", str(Path(tmp) / "map.csv"), "--quiet"]
+        t0 = time.perf_counter()
+        subprocess.run(cmd, check=True, cwd=tmp, stdout=subprocess.DEVNULL)
+        return time.perf_counter() - t0
+
+
 def main() -> int:
     p = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     p.add_argument("--repeats", type=int, default=3)
     p.add_argument("--duration", type=float, default=8.0)
     p.add_argument("--episodes", type=int, default=12, help="sweep episodes per pool size")
     p.add_argument("--episode-duration", type=float, default=2.0)
+    p.add_argument("--no-push-map", action="store_true", help="skip the push-map timings")
     args = p.parse_args()
 
     common = [f"duration={args.duration}", "output.meshcat=false", "fall.stop_on_fall=false"]
@@ -132,6 +154,14 @@ def main() -> int:
             f"{f'sweep throughput, {workers} worker(s)':<44} {epm:>9.1f} episodes/min "
             f"({args.episode_duration:g} s episodes)"
         )
+    if not args.no_push_map:
+        one, two = sweep_wall(SMALL_MAP, 1), sweep_wall(SMALL_MAP, 2)
+        print(f"{'push map, 40 cells, 1 worker':<44} {one:>9.1f} s wall")
+        print(f"{'push map, 40 cells, 2 workers':<44} {two:>9.1f} s wall")
+        print(f"push_map_40_speedup_2_vs_1_workers: {one / two:.2f}")
+        big = sweep_wall(PUSH_MAP, 2)
+        print(f"{'push map, 400 cells, 2 workers':<44} {big:>9.1f} s wall")
+        print(f"push_map_400_vs_bare_plant_8s: {big / statistics.median(bare):.1f}")
     children_mb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
     print(f"{'peak memory (RSS, largest worker)':<44} {children_mb:>9.0f} MB")
     print(f"closed_loop_vs_bare_plant: {statistics.median(ratios):.3f}")
