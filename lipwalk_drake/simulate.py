@@ -115,11 +115,14 @@ class Snapshot:
     ``context`` is a clone of the whole root context at ``time`` [s]: plant state, every
     system's discrete and abstract state, the parameters, and the loggers' logs up to then.
     ``fall`` holds a fall already detected (``time``, ``cause``), empty otherwise.
+    ``collected``: the per-sample quantities of its logs, kept by the first run continuing it
+    so that the runs after it do not compute them again.
     """
 
     time: float
     context: Context
     fall: dict
+    collected: LogCollector | None = None
 
 
 def pause_time(t_push: float) -> float:
@@ -246,7 +249,13 @@ def run(
     session = _Session(built, scenario, start, bar)
     if built.visualizer is not None:
         built.visualizer.StartRecording(set_transforms_while_recording=False)
-    collector = LogCollector(built)
+    if start is None:
+        collector = LogCollector(built)
+    else:
+        if start.collected is None:
+            start.collected = LogCollector(built)
+            start.collected.update(start.context)
+        collector = start.collected.copy()
     stopped_at = None
     wall0 = time.perf_counter()
     if stop is None:
@@ -305,6 +314,15 @@ class LogCollector:
         self._n = 0
         self._rows: dict[str, list[np.ndarray]] = {k: [] for k in self._PER_SAMPLE}
         self._planner_ok: bool | None = None
+
+    def copy(self) -> LogCollector:
+        """A collector that goes on from the samples this one has read (their arrays shared:
+        never written to)."""
+        other = LogCollector(self.built)
+        other._n = self._n
+        other._rows = {k: list(v) for k, v in self._rows.items()}
+        other._planner_ok = self._planner_ok
+        return other
 
     def update(self, root_context) -> dict[str, np.ndarray]:
         """The arrays of every sample logged so far in ``root_context``."""

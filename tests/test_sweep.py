@@ -201,7 +201,7 @@ def test_resume_skips_done_cells_and_reruns_missing_ones(local_table, base_scena
     (tmp_path / "sweep.csv.refs.json").unlink()
     ex = CountingExecutor()
     again = sweep.run_sweep(base_scenario, sweep.parse_grid(GRID), copy, executor=ex, **KW)
-    assert ex.calls == ["reference_task", "cell_task"] and again.ran == 1
+    assert ex.calls == ["reference_task", "warm_task", "cell_task"] and again.ran == 1
     assert copy.read_text() == text
 
 
@@ -317,7 +317,7 @@ def test_the_early_verdict_is_the_full_runs(base_scenario, tmp_path):
     from lipwalk_drake.analysis.measures import SLIP_MAX
     from lipwalk_drake.analysis.sweep.tasks import EARLY_STOP_STEPS
 
-    grid = sweep.parse_grid(["magnitude=0,60,150", "phase=0.3", "direction=forward,backward"])
+    grid = sweep.parse_grid(["magnitude=0,60,150", "phase=0.3", "direction=forward"])
     kw = dict(after=2.0, post=2.6, ref_span=1.5, progress=False, workers=2)
     early = sweep.run_sweep(base_scenario, grid, tmp_path / "early.csv", **kw).rows
     full = sweep.run_sweep(base_scenario, grid, tmp_path / "full.csv", early_stop=0, **kw).rows

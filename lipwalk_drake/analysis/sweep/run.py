@@ -22,7 +22,12 @@ from pathlib import Path
 from lipwalk_drake.analysis.executor import executor_for
 from lipwalk_drake.analysis.sweep.grid import direction_angle, grid_cells
 from lipwalk_drake.analysis.sweep.table import COLUMNS, KEY_COLUMNS, RESULT_COLUMNS
-from lipwalk_drake.analysis.sweep.tasks import EARLY_STOP_STEPS, cell_task, reference_task
+from lipwalk_drake.analysis.sweep.tasks import (
+    EARLY_STOP_STEPS,
+    cell_task,
+    reference_task,
+    warm_task,
+)
 from lipwalk_drake.analysis.table import append_csv, fmt, read_table, row_key, write_csv
 from lipwalk_drake.progress import Progress
 
@@ -171,7 +176,10 @@ class _Runner:
         needed = {(c["e_des"], c["mu"]) for c in self.todo}
         for k in self.plan.ref_keys:
             if k in needed and self.plan.ref_id(k) not in self.refs:
-                self.pending[ex.submit(reference_task, self.plan.reference_payload(k))] = ("ref", k)
+                payload = self.plan.reference_payload(k)
+                self.pending[ex.submit(reference_task, payload)] = ("ref", k)
+                if self.plan.share_prefix:  # another worker meanwhile pauses before `after`
+                    self.pending[ex.submit(warm_task, payload)] = ("warm", k)
         for k in self.plan.ref_keys:
             if k in needed and self.plan.ref_id(k) in self.refs:
                 self.submit_cells(ex, k)
@@ -196,6 +204,8 @@ class _Runner:
 
     def finished(self, ex: cf.Executor, fut: cf.Future, info: tuple) -> None:
         kind, what = info[0], info[1]
+        if kind == "warm":  # only saves time; a fault there shows again in the cells
+            return
         try:
             result = fut.result()
         except Exception as err:  # noqa: BLE001 - reported, not written: retried

@@ -35,7 +35,14 @@ from lipwalk_drake.analysis.measures import (
     step_energies,
 )
 
-__all__ = ["EARLY_STOP_STEPS", "EarlyStop", "cell_task", "clear_prefixes", "reference_task"]
+__all__ = [
+    "EARLY_STOP_STEPS",
+    "EarlyStop",
+    "cell_task",
+    "clear_prefixes",
+    "reference_task",
+    "warm_task",
+]
 
 #: Complete stances after the push, each inside every target, after which a cell's verdict is
 #: taken as decided. Measured with ``python benchmarks/early_stop_steps.py`` (220 cells of
@@ -150,12 +157,27 @@ def reference_task(task: dict) -> dict:
     task: ``yaml`` (scenario text, pushes removed), ``after`` [s]. Returns ``ok``, ``cause``,
     ``t0``/``t1`` (the touchdowns that bound the pushed step) [s], and on 100 phases in [0, 1)
     of that step the LIP state ``x`` [m], ``xdot`` [m/s] and its orbit energy ``e`` [J/kg].
+
+    The reference runs on this worker's diagram of the cells (one push that never acts: the
+    same log as no push), paused once just before ``after`` so that the cells this worker runs
+    next continue from there, and it ends 0.1 s after the second touchdown past ``after``: all
+    it reports lies before (the COM velocity's central differences too).
     """
-    from lipwalk_drake.scenario import load_scenario_text
+    from lipwalk_drake.scenario import apply_overrides, load_scenario_text
     from lipwalk_drake.simulate import run
 
-    scenario = load_scenario_text(task["yaml"])
-    r = run(scenario, progress=False)
+    after = float(task["after"])
+    scenario = apply_overrides(load_scenario_text(task["yaml"]), [_neutral_pushes(1)])
+    prefix = _prefix_for(scenario)
+    start = prefix.state_before(after)
+
+    def two_touchdowns(a: dict) -> bool:
+        t, stance = a["t"], a["stance"]
+        k = np.flatnonzero(stance[1:] != stance[:-1]) + 1
+        k = k[t[k] >= after - 1e-9]
+        return len(k) >= 2 and t[-1] >= t[k[1]] + 0.1
+
+    r = run(scenario, progress=False, built=prefix.built, start=start, stop=two_touchdowns)
     a = r.arrays
     touchdowns = [s["t"] for s in r.steps if s["t"] >= task["after"] - 1e-9]
     out: dict = {"ok": False, "cause": r.fall_cause or "", "t0": math.nan, "t1": math.nan}
@@ -184,6 +206,16 @@ def reference_task(task: dict) -> dict:
         e=[lip.orbit_energy(float(xi), float(vi), z0) for xi, vi in zip(x[idx], xd[idx])],
     )
     return out
+
+
+def warm_task(task: dict) -> dict:
+    """Pause this worker's diagram of the cells (``yaml``: the reference's scenario) just before
+    ``after`` [s], so that its first cells do not start from t = 0 (sent to a worker that would
+    otherwise wait for the reference). Returns the time paused at [s]."""
+    from lipwalk_drake.scenario import apply_overrides, load_scenario_text
+
+    scenario = apply_overrides(load_scenario_text(task["yaml"]), [_neutral_pushes(1)])
+    return {"t": _prefix_for(scenario).state_before(float(task["after"])).time}
 
 
 def measure_cell(
