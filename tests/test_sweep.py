@@ -308,7 +308,7 @@ def test_a_cell_started_from_the_saved_state_logs_what_a_run_from_zero_logs():
         chunked = run(cell, progress=False, built=prefix.built, start=start, stop=lambda a: False)
         assert _same_logs(chunked.arrays, direct.arrays) == [] and chunked.stopped_at is None
         assert float(np.max(np.abs(direct.arrays["push"][:, 0]))) == abs(force)
-    assert len(tasks._PREFIXES) == 1 and len(prefix.snapshots) == 3
+    assert len(tasks._prefixes()) == 1 and len(prefix.snapshots) == 3
     tasks.clear_prefixes()
 
 

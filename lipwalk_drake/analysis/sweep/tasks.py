@@ -6,10 +6,10 @@ step; :func:`cell_task` simulates one pushed cell and measures it.
 Two ways a cell does not repeat work, neither of which changes its log:
 
 * **A shared prefix.** Cells that share everything before their push (the same scenario but for
-  the push) start from one saved state: each worker process keeps, per such scenario, one
-  diagram and the snapshots it paused at each onset it has seen (:class:`_Prefix`), and
-  continues a copy with the cell's push. The continued log is bit-identical to the cell run
-  from t = 0 (tests/test_sweep.py).
+  the push) start from one saved state: each worker process (each thread of one) keeps, per
+  such scenario, one diagram and the snapshots it paused at each onset it has seen
+  (:class:`_Prefix`), and continues a copy with the cell's push. The continued log is
+  bit-identical to the cell run from t = 0 (tests/test_sweep.py).
 * **An early verdict.** A cell stops once its outcome is decided: it fell, or it has walked
   :data:`EARLY_STOP_STEPS` complete stances after the push, each inside every target (energy
   within ``tol`` of the target, sliding < 2 mm, |Fx|/Fz <= mu). The cell's measures then cover
@@ -21,6 +21,7 @@ from __future__ import annotations
 import collections
 import hashlib
 import math
+import threading
 
 import numpy as np
 
@@ -92,7 +93,16 @@ class _Prefix:
         return snap
 
 
-_PREFIXES: collections.OrderedDict[str, _Prefix] = collections.OrderedDict()
+#: Per thread: a Dask worker may run several tasks at once in threads, and the walking systems
+#: keep per-tick scratch in Python, so one diagram never serves two threads.
+_LOCAL = threading.local()
+
+
+def _prefixes() -> collections.OrderedDict[str, _Prefix]:
+    """This thread's saved states, by scenario."""
+    if not hasattr(_LOCAL, "prefixes"):
+        _LOCAL.prefixes = collections.OrderedDict()
+    return _LOCAL.prefixes
 
 
 def _neutral_pushes(n: int) -> str:
@@ -108,18 +118,19 @@ def _prefix_for(scenario) -> _Prefix:
 
     key_scenario = apply_overrides(scenario, [_neutral_pushes(len(scenario.pushes)), "duration=1"])
     key = hashlib.sha1(dump_scenario(key_scenario).encode()).hexdigest()
-    if key in _PREFIXES:
-        _PREFIXES.move_to_end(key)
-        return _PREFIXES[key]
-    prefix = _PREFIXES[key] = _Prefix(scenario)
-    while len(_PREFIXES) > MAX_PREFIXES:
-        _PREFIXES.popitem(last=False)
+    cache = _prefixes()
+    if key in cache:
+        cache.move_to_end(key)
+        return cache[key]
+    prefix = cache[key] = _Prefix(scenario)
+    while len(cache) > MAX_PREFIXES:
+        cache.popitem(last=False)
     return prefix
 
 
 def clear_prefixes() -> None:
-    """Forget this process's saved states."""
-    _PREFIXES.clear()
+    """Forget this thread's saved states."""
+    _prefixes().clear()
 
 
 # --- the early verdict -----------------------------------------------------------------------
