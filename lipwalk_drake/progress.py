@@ -115,6 +115,8 @@ class Progress:
         left = self.remaining()
         if self.done >= self.total and self.total > 0:
             tail = "done"
+        elif self._closed:  # closed before the end: a fall, an early verdict, an error
+            tail = "ended"
         else:
             tail = "estimating" if left is None else f"~{format_seconds(left)} left"
         prefix = f"{self.label}: " if self.label else ""
@@ -160,13 +162,13 @@ class Progress:
         if not self.enabled or self._closed:
             self._closed = True
             return
+        self._closed = True
         if self.tty:
             self._write()
             self.stream.write("\n")
             self.stream.flush()
         elif self._lines:
             self._write()
-        self._closed = True
 
     def __enter__(self) -> Progress:
         return self

@@ -66,6 +66,16 @@ def test_a_terminal_gets_a_bar_redrawn_in_place():
     assert "2.00/2.00 s simulated" in text
 
 
+def test_work_that_ends_early_says_so_instead_of_an_estimate():
+    clock, out = Clock(), Tty()
+    bar = Progress(8.0, "s simulated", stream=out, clock=clock)
+    clock.t = 2.0
+    bar.update(2.3)  # e.g. the robot fell at 2.3 s
+    bar.close()
+    last = out.getvalue().rstrip("\n").split("\r")[-1]
+    assert last.endswith("2.30/8.00 s simulated, 2 s elapsed, ended") and "left" not in last
+
+
 def test_quiet_and_short_jobs_write_nothing():
     out = io.StringIO()
     bar = Progress(3, "cases", stream=out, enabled=False)
