@@ -43,6 +43,14 @@ FOOT_RADIUS = 0.01  # m, radius of the collision sphere at each shank tip
 
 MODEL_URL = "package://lipwalk_drake/biped.urdf"
 
+
+def leg_reach(hip_height: float) -> float:
+    """How far ahead of (or behind) the hip [m] the stretched leg (:data:`LEG_LENGTH`) reaches
+    the ground from a hip height ``hip_height`` [m]: sqrt(LEG_LENGTH^2 - H^2). The one home of
+    the leg-reach bound (scenario validation; the planner's longest step)."""
+    return math.sqrt(LEG_LENGTH**2 - hip_height**2)
+
+
 # --- plant indices (checked against the parsed plant in tests/test_model.py) ------------------
 Q_X, Q_Z, Q_PITCH, Q_RHIP, Q_RKNEE, Q_LHIP, Q_LKNEE = range(7)
 NQ = 7

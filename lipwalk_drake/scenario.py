@@ -302,7 +302,7 @@ def validate(s: Scenario) -> None:
         ScenarioError: on the first offending field.
     """
     from lipwalk_drake import lip  # floor 0, no Drake
-    from lipwalk_drake.model import LEG_LENGTH, NQ, NV
+    from lipwalk_drake.model import LEG_LENGTH, NQ, NV, leg_reach
 
     _check_finite(s, "")
 
@@ -376,7 +376,7 @@ def validate(s: Scenario) -> None:
         f"must be in [0, E_max = {e_max:.4f}] J/kg (eq 12 with X = {x_trig:.4f} m, "
         f"T_min = {pl.t_min} s, y0 = {pl.height} m)",
     )
-    reach = math.sqrt(LEG_LENGTH**2 - pl.height**2)
+    reach = leg_reach(pl.height)
     longest = pl.step_max_ratio * x_trig
     _check(
         longest <= reach,

@@ -152,3 +152,11 @@ def test_missing_model_folder_is_a_clear_error(monkeypatch, tmp_path):
     monkeypatch.setenv("LIPWALK_MODELS_DIR", str(tmp_path))
     with pytest.raises(FileNotFoundError, match="package.xml"):
         model.models_dir()
+
+
+def test_leg_reach_is_the_stretched_leg_over_the_ground():
+    from lipwalk_drake import model
+
+    # a leg of 0.8 m from a hip 0.75 m up touches the ground 0.278 m ahead (Pythagoras)
+    assert model.leg_reach(0.75) == pytest.approx(0.2784, abs=1e-4)
+    assert model.leg_reach(model.LEG_LENGTH) == 0.0
