@@ -509,8 +509,21 @@ def main(args) -> int:
         progress=not args.quiet,
     )
     print(res.files["markdown"].read_text(), end="")
+    print(
+        f"{res.files['csv']}: {len(res.results)} cases ({res.ran} run, {res.skipped} already "
+        "there: not run again; a new --out or deleting the file reruns them)"
+    )
     for kind, path in res.files.items():
         print(f"  {kind}: {path}")
     for e in res.errors:
         print(f"lipwalk suite: a task failed (rerun to retry): {e}", file=sys.stderr)
     return 1 if res.errors else 0
+
+
+if __name__ == "__main__":  # python -m lipwalk_drake.analysis.suite: the same as lipwalk suite
+    import argparse
+
+    _parser = argparse.ArgumentParser(prog="python -m lipwalk_drake.analysis.suite")
+    add_subparser(_parser.add_subparsers())
+    _args = _parser.parse_args(["suite", *sys.argv[1:]])
+    sys.exit(_args.func(_args))
