@@ -14,6 +14,11 @@ onset [m], and the number of steps after the push until the per-step energy is b
 ``tol`` of the planner's target max(E_des, e_floor) and stays there. The theoretical bound
 (:mod:`.plots`): the LIP's orbit energy just after the push against E_max of eq (12).
 
+No work is repeated (:mod:`.tasks`): cells that differ only in their push continue one saved
+state paused just before it (bit-identical logs), and a cell ends once decided: it fell, or
+``EARLY_STOP_STEPS`` stances after the push are each inside every target (``--no-early-stop``
+simulates every cell ``--post`` seconds; its measures then cover that whole window).
+
 The package, by job:
 
 ============  ===================================================================
