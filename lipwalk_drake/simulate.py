@@ -208,7 +208,15 @@ def pause(
 ) -> Snapshot:
     """Simulate ``scenario`` (its pushes, on ``built``: a diagram of the same scenario up to its
     pushes) from t = 0, or from ``start``, up to ``t`` [s] (or its fall), and return the
-    paused state."""
+    paused state.
+
+    Raises:
+        ValueError: ``t`` is not after the start (a run paused where it starts would publish
+            its first log sample twice when continued).
+    """
+    t0 = 0.0 if start is None else start.time
+    if not t > t0:
+        raise ValueError(f"pause at t = {t!r} s: must be after the start, {t0!r} s")
     session = _Session(built, scenario, start)
     session.advance_to(t)
     return Snapshot(time=session.time, context=session.root.Clone(), fall=dict(session.fall))

@@ -77,10 +77,13 @@ class _Prefix:
 
     def state_before(self, t_push: float):
         """The snapshot paused just before ``t_push`` [s] (:func:`simulate.pause_time`),
-        continued from the latest earlier one this worker holds (or from t = 0)."""
+        continued from the latest earlier one this worker holds (or from t = 0); None for a
+        push at the very start."""
         from lipwalk_drake.simulate import pause, pause_time
 
         t = pause_time(t_push)
+        if t <= 0.0:  # a push at the start: nothing to share
+            return None
         if t in self.snapshots:
             self.snapshots.move_to_end(t)
             return self.snapshots[t]
