@@ -389,3 +389,12 @@ def test_the_heat_map_title_fits_in_the_figure():
         fig.canvas.draw()
         box = fig.get_suptitle() and fig._suptitle.get_window_extent()
         assert box.x0 >= 0 and box.x1 <= fig.bbox.width and box.y1 <= fig.bbox.height
+
+
+def test_a_pause_must_be_after_the_start(base_scenario):
+    from lipwalk_drake.diagram import build_diagram
+    from lipwalk_drake.simulate import pause
+
+    built = build_diagram(base_scenario)
+    with pytest.raises(ValueError, match="after the start"):
+        pause(base_scenario, 0.0, built=built)
