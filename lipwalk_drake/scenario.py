@@ -6,7 +6,9 @@ typed loader. Every value the paper leaves open is a field with a default and it
 """
 
 import dataclasses as dc
+import difflib
 import math
+import types
 import typing
 from pathlib import Path
 
@@ -175,6 +177,113 @@ def _wrap_yaml_error(err: Exception, where: str) -> ScenarioError:
     return ScenarioError(f"{where}: {err}")
 
 
+# --- the schema walk: unknown keys and wrong shapes named by their dotted path -------------------
+
+
+def _field_types(cls: type) -> dict[str, object]:
+    """Field name -> type of a dataclass (string annotations resolved)."""
+    try:
+        hints = typing.get_type_hints(cls)
+    except Exception:  # an annotation that does not resolve: use what the field holds
+        hints = {}
+    return {f.name: hints.get(f.name, f.type) for f in dc.fields(cls)}
+
+
+def _type_name(typ: object, plural: bool = False) -> str:
+    """A reader's name of a schema type: "float", "a list of floats", "a Push mapping"."""
+    if dc.is_dataclass(typ):
+        return f"{typ.__name__} mappings" if plural else f"a {typ.__name__} mapping"
+    origin, args = typing.get_origin(typ), typing.get_args(typ)
+    if origin in (list, tuple) and args:
+        return f"a list of {_type_name(args[0], plural=True)}"
+    if origin is dict and len(args) == 2:
+        return f"a mapping to {_type_name(args[1], plural=True)}"
+    name = getattr(typ, "__name__", str(typ))
+    return f"{name}s" if plural else name
+
+
+def _unknown_field(where: str, key: object, names: list[str]) -> str:
+    """The message for a key the schema does not have, with the nearest field if any."""
+    parent, _, _ = where.rpartition(".")
+    if "[" in str(key):
+        return (
+            f"{where} is not a scenario field: a list is set whole, e.g. "
+            "--set 'pushes=[{force_x: 50, start: 1.0}]'"
+        )
+    close = difflib.get_close_matches(str(key), names, n=1, cutoff=0.6)
+    if close:
+        nearest = f"{parent}.{close[0]}" if parent else close[0]
+        return f"{where} is not a scenario field (did you mean {nearest}?)"
+    return f"{where} is not a scenario field ({parent or 'a scenario'} has: {', '.join(names)})"
+
+
+def check_schema(data: object, schema: type | None = None, path: str = "") -> None:
+    """Check YAML data (plain dicts and lists) against a dataclass schema before Drake loads it.
+
+    Walks the dataclasses' fields generically (nested dataclasses, ``list[T]``, ``dict[str, T]``,
+    ``T | None``), so new fields need no change here.
+
+    Raises:
+        ScenarioError: for the first key the schema does not have, naming its dotted path
+            (``planner.e_dez``) and the nearest field (difflib), or for a value whose shape
+            cannot be the field's (a scalar where a mapping or list belongs, a word where a
+            number belongs).
+    """
+    schema = Scenario if schema is None else schema
+    what = path or "the scenario"
+    if dc.is_dataclass(schema):
+        if data is None:
+            return
+        if not isinstance(data, dict):
+            raise ScenarioError(
+                f"{what} = {data!r} has the wrong type: expected {_type_name(schema)}"
+            )
+        fields = _field_types(schema)
+        for key, value in data.items():
+            where = f"{path}.{key}" if path else str(key)
+            if key not in fields:
+                raise ScenarioError(_unknown_field(where, key, list(fields)))
+            check_schema(value, fields[key], where)
+        return
+    origin, args = typing.get_origin(schema), typing.get_args(schema)
+    if origin in (typing.Union, types.UnionType):
+        arms = [a for a in args if a is not type(None)]
+        if data is not None and len(arms) == 1:
+            check_schema(data, arms[0], path)
+        return
+    if origin in (list, tuple):
+        if not isinstance(data, list):
+            raise ScenarioError(
+                f"{what} = {data!r} has the wrong type: expected {_type_name(schema)}"
+            )
+        if args:
+            for i, item in enumerate(data):
+                check_schema(item, args[0], f"{path}[{i}]")
+        return
+    if origin is dict:
+        if not isinstance(data, dict):
+            raise ScenarioError(
+                f"{what} = {data!r} has the wrong type: expected {_type_name(schema)}"
+            )
+        if len(args) == 2:
+            for key, value in data.items():
+                check_schema(value, args[1], f"{path}[{key!r}]")
+        return
+    if schema in (float, int):
+        bad = isinstance(data, (dict, list, bool))
+        if schema is int and isinstance(data, float) and not data.is_integer():
+            bad = True
+        if isinstance(data, str):
+            try:
+                schema(data)
+            except ValueError:
+                bad = True
+        if bad:
+            raise ScenarioError(f"{what} = {data!r} has the wrong type: expected {schema.__name__}")
+    elif schema in (str, bool) and data is not None and not isinstance(data, schema):
+        raise ScenarioError(f"{what} = {data!r} has the wrong type: expected {schema.__name__}")
+
+
 def load_scenario(path: str | Path | None = None, overrides: list[str] | None = None) -> Scenario:
     """Load a scenario YAML file (default ``diagrams/paper_edes05.yaml``), apply ``--set``
     overrides, and validate it.
@@ -192,7 +301,21 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] | None = 
         elif alt_yaml.is_file():
             path = alt_yaml
         else:
-            raise ScenarioError(f"scenario file {path} does not exist")
+            names = sorted(f.stem for f in DIAGRAMS_DIR.glob("*.yaml"))
+            close = difflib.get_close_matches(path.stem, names, n=1, cutoff=0.6)
+            hint = f"did you mean {close[0]}?" if close else f"the names there: {', '.join(names)}"
+            raise ScenarioError(
+                f"scenario file {path} does not exist, nor {alt_yaml.name} in {DIAGRAMS_DIR} "
+                f"({hint})"
+            )
+    try:
+        raw = yaml_load_data(path.read_text())
+    except Exception as err:
+        raise _wrap_yaml_error(err, f"scenario {path} is not YAML") from None
+    try:
+        check_schema(raw)
+    except ScenarioError as err:
+        raise _wrap_yaml_error(err, f"scenario {path}") from None
     try:
         scenario = yaml_load_typed(schema=Scenario, filename=str(path))
     except Exception as err:  # the loader raises RuntimeError / KeyError / TypeError
@@ -206,8 +329,9 @@ def load_scenario(path: str | Path | None = None, overrides: list[str] | None = 
 def load_scenario_text(text: str, overrides: list[str] | None = None) -> Scenario:
     """Load a scenario from YAML text (as sweep workers receive it), then validate."""
     try:
+        check_schema(yaml_load_data(text))
         scenario = yaml_load_typed(schema=Scenario, data=text)
-    except Exception as err:
+    except Exception as err:  # ScenarioError from the schema walk, or the loader's own
         raise _wrap_yaml_error(err, "scenario text") from None
     if overrides:
         scenario = apply_overrides(scenario, overrides)
@@ -236,6 +360,10 @@ def apply_overrides(scenario: Scenario, overrides: list[str]) -> Scenario:
         nested: object = parsed
         for part in reversed(parts):
             nested = {part: nested}
+        try:
+            check_schema(nested)
+        except ScenarioError as err:
+            raise ScenarioError(f"override {key}={value}: {err}") from None
         text = _dump_plain(nested)
         try:
             scenario = yaml_load_typed(schema=Scenario, data=text, defaults=scenario)

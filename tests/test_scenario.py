@@ -140,3 +140,77 @@ def test_non_finite_values_are_rejected(override, field):
         load_scenario(DIAGRAMS / "paper_edes05.yaml", [override])
     assert str(err.value).startswith(f"{field} = ")
     assert "finite" in str(err.value)
+
+
+# --- unknown keys and wrong shapes, named by their dotted path (issue 14) --------------------
+
+
+def test_a_typo_in_a_file_names_the_dotted_path_and_the_nearest_field(tmp_path):
+    bad = tmp_path / "typo.yaml"
+    bad.write_text("name: typo\nplanner: {e_dez: 0.3}\n")
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(bad)
+    message = str(err.value)
+    assert "planner.e_dez" in message and "did you mean planner.e_des?" in message
+    assert "unknown to the schema" not in message
+
+
+@pytest.mark.parametrize(
+    "override, where, nearest",
+    [
+        ("planner.e_dez=0.3", "planner.e_dez", "planner.e_des"),
+        ("plannr.e_des=0.3", "plannr", "planner"),
+        ("controller.torque_limt=100", "controller.torque_limt", "controller.torque_limit"),
+        ("pushes=[{force_x: 50, strat: 1.0}]", "pushes[0].strat", "pushes[0].start"),
+    ],
+)
+def test_a_typo_in_an_override_names_the_dotted_path_and_the_nearest_field(
+    override, where, nearest
+):
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(DIAGRAMS / "paper_edes05.yaml", [override])
+    message = str(err.value)
+    assert f"{where} is not a scenario field" in message
+    assert f"did you mean {nearest}?" in message
+
+
+def test_an_unknown_key_with_no_near_field_lists_the_fields():
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(DIAGRAMS / "paper_edes05.yaml", ["swing.xyzzy=1"])
+    assert "swing.xyzzy" in str(err.value) and "clearance" in str(err.value)
+
+
+@pytest.mark.parametrize(
+    "override, words",
+    [
+        ("planner=3", ["planner = 3", "mapping"]),
+        ("pushes=5", ["pushes = 5", "list"]),
+        ("controller.kp=abc", ["controller.kp = 'abc'", "list"]),
+        ("output.meshcat_port=fast", ["output.meshcat_port = 'fast'", "int"]),
+    ],
+)
+def test_a_value_of_the_wrong_shape_names_its_field(override, words):
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(DIAGRAMS / "paper_edes05.yaml", [override])
+    for w in words:
+        assert w in str(err.value)
+
+
+def test_the_schema_walk_follows_new_nested_fields():
+    """Generic over the dataclasses: a schema the walk has never seen is checked the same way."""
+    import dataclasses as dc
+
+    from lipwalk_drake.scenario import check_schema
+
+    @dc.dataclass
+    class Inner:
+        gain: float = 1.0
+
+    @dc.dataclass
+    class Outer:
+        inner: Inner = dc.field(default_factory=Inner)
+        many: list[Inner] = dc.field(default_factory=list)
+
+    check_schema({"inner": {"gain": 2.0}, "many": [{"gain": 3}]}, Outer)
+    with pytest.raises(ScenarioError, match=r"many\[1\]\.gian .*did you mean many\[1\]\.gain\?"):
+        check_schema({"many": [{"gain": 1.0}, {"gian": 2.0}]}, Outer)
