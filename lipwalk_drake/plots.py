@@ -10,12 +10,16 @@ sequence of runs, drawn in the colour cycle; one run is a sequence of one.
 * :func:`torque_figure` -- the four joint torques with their limits (Figs 8-9);
 * :func:`steps_figure` -- step length, step period and per-step energy against step number.
 
-On every time plot the push interval is shaded and a fall is marked. Units: s, m, N, N*m, J/kg.
+On every time plot the push interval is shaded and a fall is marked. Each figure has one
+legend, below its axes (never over the curves, however many runs), and its y range holds every
+value up to :data:`FALL_MARGIN` s before a fall (the fall itself is marked, its last wild
+samples may leave the axes). Units: s, m, N, N*m, J/kg.
 """
 
 from __future__ import annotations
 
 import io
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import TYPE_CHECKING
@@ -53,6 +57,8 @@ JOINT_LABELS = ("right hip", "right knee", "left hip", "left knee")
 PUSH_COLOR = "#f4a261"
 LIMIT_COLOR = "tab:green"
 FALL_COLOR = "tab:red"
+#: Samples this long [s] before a fall are left out of a figure's y range.
+FALL_MARGIN = 0.1
 
 
 def _colors(n: int) -> list[str]:
@@ -98,6 +104,49 @@ def _time_axes(axes: Sequence[Axes], runs: Sequence[Run]) -> None:
     axes[-1].set_xlabel("time t [s]")
 
 
+def _before_fall(run: Run, values: np.ndarray) -> np.ndarray:
+    """The finite ``values`` (one per sample, any trailing shape) of the samples up to
+    :data:`FALL_MARGIN` s before the run's fall (all of them when it did not fall)."""
+    v = np.asarray(values, dtype=float)
+    t = np.asarray(run.arrays["t"], dtype=float)
+    if run.fell and run.fall_time is not None:
+        v = v[t < float(run.fall_time) - FALL_MARGIN]
+    v = v.reshape(-1)
+    return v[np.isfinite(v)]
+
+
+def _value_range(chunks: Sequence[np.ndarray], marks: Sequence[float] = ()) -> tuple[float, float]:
+    """(low, high) over every value of ``chunks`` and the horizontal ``marks``, padded by 8 %;
+    (0, 1) when there is nothing."""
+    values = np.concatenate([np.asarray(c, float).reshape(-1) for c in chunks] + [np.zeros(0)])
+    values = np.concatenate([values, np.asarray(marks, float)])
+    values = values[np.isfinite(values)]
+    if not values.size:
+        return 0.0, 1.0
+    lo, hi = float(values.min()), float(values.max())
+    pad = 0.08 * (hi - lo) if hi > lo else max(abs(hi), 1.0) * 0.1
+    return lo - pad, hi + pad
+
+
+def _legend_below(fig: Figure, axes: Sequence[Axes]) -> None:
+    """One legend for the whole figure, below its axes (every distinct label of ``axes`` in
+    order); the figure grows by the legend's height so the axes keep theirs."""
+    handles, labels = [], []
+    for ax in axes:
+        for h, lab in zip(*ax.get_legend_handles_labels(), strict=True):
+            if lab and not lab.startswith("_") and lab not in labels:
+                handles.append(h)
+                labels.append(lab)
+    if not labels:
+        return
+    width, height = fig.get_size_inches()
+    longest = max(len(lab) for lab in labels)
+    ncol = max(1, min(4, len(labels), int(width / (0.05 * longest + 0.6))))
+    rows = math.ceil(len(labels) / ncol)
+    fig.set_size_inches(width, height + 0.17 * rows + 0.15)
+    fig.legend(handles, labels, loc="outside lower center", ncol=ncol, fontsize=7, frameon=False)
+
+
 def orbit_energy_figure(runs: Sequence[Run], labels: Sequence[str] | None = None) -> Figure:
     """Fig 6: the hip's orbit energy about the stance foot (eq 3, y0 = H) against E_des.
 
@@ -124,14 +173,12 @@ def orbit_energy_figure(runs: Sequence[Run], labels: Sequence[str] | None = None
     _time_axes([ax], runs)
     ax.set_ylabel("orbit energy E [J/kg]")
     ax.set_title("Hip orbit energy (paper Fig. 6)")
-    finite = np.concatenate([np.asarray(r.arrays["orbit_energy"], float) for r in runs])
-    finite = finite[np.isfinite(finite)]
-    if finite.size:  # a fall's last samples can be huge: keep the walking range readable
-        lo, hi = np.percentile(finite, [1, 99])
-        top = max(hi, *(r.scenario.planner.e_des for r in runs), *e_max_drawn)
-        pad = 0.1 * (top - lo + 1e-3)
-        ax.set_ylim(min(lo, 0.0) - pad, top + pad)
-    ax.legend(fontsize=7, loc="best", ncol=2 if len(runs) > 1 else 1)
+    # Every value (the post-push peak too) but a fall's last wild samples; 0, E_des and E_max.
+    chunks = [_before_fall(r, r.arrays["orbit_energy"]) for r in runs]
+    chunks += [_before_fall(r, r.arrays.get("planner_energy", [])) for r in runs]
+    marks = [0.0, *(r.scenario.planner.e_des for r in runs), *e_max_drawn]
+    ax.set_ylim(*_value_range(chunks, marks))
+    _legend_below(fig, [ax])
     return fig
 
 
@@ -162,7 +209,7 @@ def friction_figure(runs: Sequence[Run], labels: Sequence[str] | None = None) ->
         judged = metrics.consistency_ratio(r.arrays, fz_min=FZ_LOADED)
         raw = metrics.friction_ratio(f, FZ_LOADED)
         raw[np.isfinite(judged)] = np.nan
-        ax_r.plot(t, judged, color=c, lw=1.0, label=lab)
+        ax_r.plot(t, judged, color=c, lw=1.0, label=f"{lab}: |Fx|/Fz")
         ax_r.plot(
             t,
             raw,
@@ -177,10 +224,19 @@ def friction_figure(runs: Sequence[Run], labels: Sequence[str] | None = None) ->
     _time_axes([ax_f, ax_r], runs)
     ax_f.set_ylabel("stance-foot force [N]")
     ax_f.set_title("Stance-foot tangential force and the friction cone (paper Fig. 7)")
+    forces = []
+    for r in runs:
+        f = stance_force(r)
+        forces += [
+            _before_fall(r, f[:, 0]),
+            _before_fall(r, float(r.scenario.contact.mu) * f[:, 1]),
+        ]
+    lo, hi = _value_range(forces)
+    bound = max(abs(lo), abs(hi))  # the cone is symmetric: so is the axis
+    ax_f.set_ylim(-bound, bound)
     ax_r.set_ylabel("|Fx| / Fz [-]")
     ax_r.set_ylim(0.0, max(1.5 * max(mus), 0.1))
-    ax_f.legend(fontsize=7, loc="upper right", ncol=2 if len(runs) > 1 else 1)
-    ax_r.legend(fontsize=7, loc="upper right")
+    _legend_below(fig, [ax_f, ax_r])
     return fig
 
 
@@ -202,14 +258,14 @@ def torque_figure(runs: Sequence[Run], labels: Sequence[str] | None = None) -> F
             ax.axhline(-lim, color=LIMIT_COLOR, ls="--", lw=1.1)
         ax.set_title(JOINT_LABELS[j], fontsize=10)
         ax.set_ylabel("torque τ [N·m]")
-    _time_axes(list(axes[:2]), runs)
-    _time_axes(list(axes[2:]), runs)
-    axes[0].set_xlabel("")
-    axes[1].set_xlabel("")
+    _time_axes(list(axes), runs)
+    for ax in axes[:2]:
+        ax.set_xlabel("")
+    axes[2].set_xlabel(axes[3].get_xlabel())
     lim = max(limits) if limits else 1.0
     axes[0].set_ylim(-1.3 * lim, 1.3 * lim)
-    axes[0].legend(fontsize=7, loc="upper right")
     fig.suptitle("Joint torques and their limits (paper Figs. 8-9)")
+    _legend_below(fig, list(axes))
     return fig
 
 
@@ -234,7 +290,7 @@ def steps_figure(runs: Sequence[Run], labels: Sequence[str] | None = None) -> Fi
             ax_l.plot(
                 n, s["planned_length"], "s", mfc="none", color=c, ms=5, label=f"{lab}: X + L_des"
             )
-        ax_p.plot(n, s["period"], "o-", color=c, ms=4, lw=1.0, label=lab)
+        ax_p.plot(n, s["period"], "o-", color=c, ms=4, lw=1.0, label=f"{lab}: period")
         ax_e.plot(n, s["energy"], "o-", color=c, ms=4, lw=1.0, label=f"{lab}: mean E")
         t_mins.add(float(r.scenario.planner.t_min))
         e_marks.add(("E_des", float(r.scenario.planner.e_des)))
@@ -252,11 +308,11 @@ def steps_figure(runs: Sequence[Run], labels: Sequence[str] | None = None) -> Fi
     ax_e.xaxis.set_major_locator(MaxNLocator(integer=True))
     for ax in (ax_l, ax_p, ax_e):
         ax.grid(True, alpha=0.3)
-        ax.legend(fontsize=7, loc="best")
     if not any(len(r.steps) for r in runs):
         ax_l.text(0.5, 0.5, "no steps taken", transform=ax_l.transAxes, ha="center")
         ax_l.set_xlim(0, 1)
     fig.suptitle("Per-step gait")
+    _legend_below(fig, [ax_l, ax_p, ax_e])
     return fig
 
 

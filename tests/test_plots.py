@@ -272,3 +272,59 @@ def test_lipwalk_run_writes_figures(tmp_path):
     )
     assert proc.returncode == 0, proc.stderr
     assert (tmp_path / "b" / "log.npz").is_file() and not (tmp_path / "b" / "figures").exists()
+
+
+# --- issue 14: the data stays on the axes, the legend off the curves -------------------------
+
+
+def test_orbit_energy_axis_holds_the_post_push_peak():
+    from lipwalk_drake.analysis.compare import e_max_of
+
+    run = synthetic_run()
+    t = run.arrays["t"]
+    e = run.arrays["orbit_energy"].copy()
+    peak = (t >= 0.95) & (t < 0.965)  # a 15 ms spike after the push: under 1 % of the samples
+    top = e_max_of(run.scenario) + 0.5  # above every line the figure draws
+    e[peak] = top
+    run.arrays["orbit_energy"] = e
+    (ax,) = plots.orbit_energy_figure([run]).axes
+    low, high = ax.get_ylim()
+    assert high >= top and low <= np.nanmin(e)
+
+
+def test_a_falls_wild_tail_does_not_squash_the_energy_axis():
+    run = synthetic_run(fell=True)  # falls at 1.7 s
+    t = run.arrays["t"]
+    e = run.arrays["orbit_energy"].copy()
+    e[t > 1.65] = 1e4  # the last samples before and after the fall blow up
+    run.arrays["orbit_energy"] = e
+    (ax,) = plots.orbit_energy_figure([run]).axes
+    assert ax.get_ylim()[1] < 5.0
+
+
+def _overlaps(a, b) -> bool:
+    return a.x0 < b.x1 and b.x0 < a.x1 and a.y0 < b.y1 and b.y0 < a.y1
+
+
+@pytest.mark.parametrize("make", list(plots.FIGURES.values()), ids=list(plots.FIGURES))
+def test_with_many_runs_the_legend_covers_no_curves(make):
+    from matplotlib.backends.backend_agg import FigureCanvasAgg
+
+    names = [f"a_long_scenario_name_{i} [controller.mode=completed]" for i in range(6)]
+    runs = [synthetic_run(name) for name in names]
+    fig = make(runs)
+    FigureCanvasAgg(fig).draw()
+    renderer = fig.canvas.get_renderer()
+    legends = list(fig.legends) + [ax.get_legend() for ax in fig.axes if ax.get_legend()]
+    assert legends
+    frame = fig.bbox
+    for legend in legends:
+        box = legend.get_window_extent(renderer)
+        for ax in fig.axes:
+            assert not _overlaps(box, ax.get_window_extent(renderer)), ax.get_title()
+        # and the legend itself is inside the figure, not cut off
+        assert box.x0 >= frame.x0 - 1 and box.x1 <= frame.x1 + 1 and box.y0 >= frame.y0 - 1
+    # every run is named in the legend
+    text = " ".join(t.get_text() for legend in legends for t in legend.get_texts())
+    for r in runs:
+        assert r.scenario.name in text
