@@ -212,13 +212,21 @@ def build_bare_plant(scenario: Scenario) -> tuple[Simulator, MultibodyPlant]:
     return simulator, plant
 
 
-def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> BuiltDiagram:
+def build_diagram(
+    scenario: Scenario, meshcat: Meshcat | None = None, *, commands: LeafSystem | None = None
+) -> BuiltDiagram:
     """Build the diagram of ``scenario``.
 
     Args:
         scenario: a validated scenario.
         meshcat: where to draw; ``None`` creates a loopback Meshcat when
             ``scenario.output.meshcat`` is true, and draws nothing otherwise.
+        commands: an optional LeafSystem that commands the walk at run time (e.g.
+            :class:`lipwalk_drake.live.LiveControls`, Meshcat's slider and buttons). Its output
+            ``desired_orbit_energy`` (1, J/kg), if it has one, drives the planner's input of
+            that name (in place of the scenario's speed_commands); its output ``push_force_W``
+            (2, world [fx, fz], N), if it has one, is added to the scenario's pushes by
+            ``torso_push`` (and so shows in the logged push). None: the scenario alone.
     """
     builder = DiagramBuilder()
     plant, scene_graph = AddMultibodyPlant(_plant_config(scenario), builder)
@@ -232,7 +240,10 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> BuiltDi
     builder.Connect(plant.get_contact_results_output_port(), contact.get_input_port(0))
     systems["foot_contact"] = contact
 
-    push = builder.AddNamedSystem("torso_push", TorsoPushSource(plant, scenario.pushes))
+    runtime_push = commands is not None and commands.HasOutputPort("push_force_W")
+    push = builder.AddNamedSystem(
+        "torso_push", TorsoPushSource(plant, scenario.pushes, runtime_input=runtime_push)
+    )
     builder.Connect(
         push.GetOutputPort("spatial_forces"), plant.get_applied_spatial_force_input_port()
     )
@@ -248,6 +259,8 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> BuiltDi
         )
         actuation_port = ctrl_systems["task_space_controller"].GetOutputPort("actuation")
     systems.update(ctrl_systems)
+    if commands is not None:
+        _add_commands(builder, systems, commands)
     schedule = add_energy_schedule(builder, systems, scenario)
     if schedule is not None:
         systems[schedule.get_name()] = schedule
@@ -295,6 +308,23 @@ def build_diagram(scenario: Scenario, meshcat: Meshcat | None = None) -> BuiltDi
         visualizer=visualizer,
         scenario=scenario,
     )
+
+
+def _add_commands(builder: DiagramBuilder, systems: dict, commands: LeafSystem) -> None:
+    """Add ``commands`` and connect its outputs (see :func:`build_diagram`)."""
+    builder.AddSystem(commands)
+    systems[commands.get_name()] = commands
+    if commands.HasOutputPort("push_force_W"):
+        builder.Connect(
+            commands.GetOutputPort("push_force_W"),
+            systems["torso_push"].GetInputPort("runtime_push_W"),
+        )
+    planner = systems.get("lip_planner")
+    if planner is not None and commands.HasOutputPort("desired_orbit_energy"):
+        builder.Connect(
+            commands.GetOutputPort("desired_orbit_energy"),
+            planner.GetInputPort("desired_orbit_energy"),
+        )
 
 
 def make_simulator(built: BuiltDiagram) -> Simulator:

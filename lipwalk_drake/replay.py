@@ -20,11 +20,16 @@ Every ``SetTransform``/``SetProperty`` carries the context time, so while Meshca
 Wiring: :func:`add_replay_annotations` finds every system it needs by name in the builder
 (``plant``, ``foot_contact``, ``torso_push``, and when present ``lip_planner`` and
 ``swing_trajectory``), so ``build_diagram`` needs one call after adding the visualizer.
+
+Opening a written replay: :func:`open_replay` (the default browser, ``lipwalk replay DIR``) or
+:func:`serve_replay` (a local HTTP server, ``lipwalk replay DIR --serve``).
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from pathlib import Path
 
 import numpy as np
 from pydrake.geometry import Cylinder, Meshcat, MeshcatCone, Rgba, Sphere
@@ -39,6 +44,9 @@ __all__ = [
     "PREFIX",
     "ReplayAnnotator",
     "add_replay_annotations",
+    "open_replay",
+    "replay_file",
+    "serve_replay",
 ]
 
 PREFIX = "annotations"
@@ -273,3 +281,80 @@ def add_replay_annotations(
     if swing is not None:
         builder.Connect(swing.GetOutputPort("task_targets"), annotator.GetInputPort("task_targets"))
     return annotator
+
+
+# --- opening a written replay ---------------------------------------------------------------------
+
+
+def replay_file(folder: str | Path) -> Path:
+    """The ``replay.html`` of a run folder (or ``folder`` itself when it is that file).
+
+    Raises:
+        FileNotFoundError: saying why there is none (no folder; a run made with --no-replay).
+    """
+    path = Path(folder)
+    if path.is_file():
+        if path.suffix.lower() not in (".html", ".htm"):
+            raise FileNotFoundError(f"{path} is not an HTML replay (expected DIR or replay.html)")
+        return path
+    if not path.is_dir():
+        raise FileNotFoundError(f"{path} does not exist")
+    html = path / "replay.html"
+    if not html.is_file():
+        why = (
+            "the run was made with --no-replay (output.meshcat=false)"
+            if (path / "summary.json").is_file()
+            else "it is not a folder written by lipwalk run"
+        )
+        raise FileNotFoundError(f"{path} holds no replay.html: {why}")
+    return html
+
+
+def open_replay(html: Path, opener: Callable[[str], bool] | None = None) -> bool:
+    """Open ``html`` in the default web browser (Python's ``webbrowser``; ``$BROWSER`` picks
+    another). Returns False when no browser could be started (e.g. a headless machine)."""
+    import webbrowser
+
+    uri = Path(html).resolve().as_uri()
+    try:
+        return bool((opener or webbrowser.open)(uri))
+    except webbrowser.Error:
+        return False
+
+
+def serve_replay(
+    html: Path,
+    port: int = 0,
+    *,
+    echo: Callable[[str], None] | None = None,
+    ready: Callable[[object], None] | None = None,
+) -> None:
+    """Serve the folder of ``html`` on ``http://localhost:PORT/`` until Ctrl-C.
+
+    Binds to the loopback interface only (127.0.0.1); ``port`` 0 takes a free one. Prints the
+    URL of the replay (``echo``, default print with flush). ``ready(server)`` is called once
+    the server listens (tests use it to stop the server: ``server.shutdown()``).
+
+    Raises:
+        OSError: the port cannot be bound.
+    """
+    import functools
+    import http.server
+
+    html = Path(html).resolve()
+
+    class _Quiet(http.server.SimpleHTTPRequestHandler):
+        def log_message(self, format: str, *args: object) -> None:  # noqa: A002
+            pass  # no line per request
+
+    handler = functools.partial(_Quiet, directory=str(html.parent))
+    say = echo if echo is not None else (lambda line: print(line, flush=True))
+    with http.server.ThreadingHTTPServer(("127.0.0.1", port), handler) as server:
+        url = f"http://localhost:{server.server_address[1]}/{html.name}"
+        say(f"serving {html.parent} at {url} (Ctrl-C stops)")
+        if ready is not None:
+            ready(server)
+        try:
+            server.serve_forever()
+        except KeyboardInterrupt:
+            say("stopped")

@@ -1,4 +1,9 @@
-"""Horizontal pushes on the torso COM as ExternallyAppliedSpatialForce."""
+"""Horizontal pushes on the torso COM as ExternallyAppliedSpatialForce.
+
+The scenario's pushes are a fixed schedule; with ``runtime_input=True`` the source also adds
+whatever force its ``runtime_push_W`` input carries (e.g. the push buttons of
+:class:`lipwalk_drake.live.LiveControls`).
+"""
 
 from __future__ import annotations
 
@@ -22,27 +27,39 @@ class TorsoPushSource(LeafSystem):
 
     Each push is a constant world-frame force [fx, fz] in N over [start, start + duration) s.
 
+    Input port (only with ``runtime_input=True``):
+        runtime_push_W (2): a further world-frame force [fx, fz] [N] added to the scheduled
+            pushes while it is non-zero (unconnected: nothing added).
+
     Output ports:
         spatial_forces: list of ExternallyAppliedSpatialForce for the plant's
             ``applied_spatial_force`` input.
-        push_force_W: [fx, fz] [N] currently applied (for logs and plots).
+        push_force_W: [fx, fz] [N] currently applied (for logs and plots), the runtime push
+            included.
     """
 
-    def __init__(self, plant: MultibodyPlant, pushes: Sequence) -> None:
+    def __init__(
+        self, plant: MultibodyPlant, pushes: Sequence, *, runtime_input: bool = False
+    ) -> None:
         super().__init__()
         self._pushes = [
             (float(p.start), float(p.start + p.duration), float(p.force_x), float(p.force_z))
             for p in pushes
         ]
         self._body_index = plant.GetBodyByName(TORSO_BODY).index()
+        self._runtime = None
+        prerequisites = {self.time_ticket()}
+        if runtime_input:
+            self._runtime = self.DeclareVectorInputPort("runtime_push_W", 2)
+            prerequisites.add(self.all_input_ports_ticket())
         self.DeclareAbstractOutputPort(
             "spatial_forces",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_spatial,
-            prerequisites_of_calc={self.time_ticket()},
+            prerequisites_of_calc=prerequisites,
         )
         self.DeclareVectorOutputPort(
-            "push_force_W", 2, self._calc_vector, prerequisites_of_calc={self.time_ticket()}
+            "push_force_W", 2, self._calc_vector, prerequisites_of_calc=prerequisites
         )
 
     def force_at(self, t: float) -> tuple[float, float]:
@@ -54,8 +71,17 @@ class TorsoPushSource(LeafSystem):
                 fz += pz
         return fx, fz
 
-    def _calc_spatial(self, context: Context, output: AbstractValue) -> None:
+    def _force(self, context: Context) -> tuple[float, float]:
+        """The scheduled push at the context's time, plus the runtime input if there is one."""
         fx, fz = self.force_at(context.get_time())
+        if self._runtime is not None and self._runtime.HasValue(context):
+            extra = self._runtime.Eval(context)
+            fx += float(extra[0])
+            fz += float(extra[1])
+        return fx, fz
+
+    def _calc_spatial(self, context: Context, output: AbstractValue) -> None:
+        fx, fz = self._force(context)
         if fx == 0.0 and fz == 0.0:
             output.set_value([])  # no push now: nothing to apply (the common, cheap case)
             return
@@ -66,4 +92,4 @@ class TorsoPushSource(LeafSystem):
         output.set_value([push])
 
     def _calc_vector(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self.force_at(context.get_time()))
+        output.SetFromVector(self._force(context))

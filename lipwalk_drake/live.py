@@ -1,0 +1,445 @@
+"""Live mode: the walk in real time in a Meshcat browser tab, steered while it walks.
+
+``lipwalk live [SCENARIO]`` on the command line, or from a notebook cell::
+
+    from lipwalk_drake.live import live
+    session = live("paper_edes05")      # prints the URL; runs until Stop, Ctrl-C or "interrupt"
+
+The Meshcat page gets a slider and buttons (:class:`LiveControls`):
+
+* ``E_des [J/kg]``: the desired orbit energy, fed to the planner's ``desired_orbit_energy``
+  input (what ``speed_commands`` drive in a scenario) -- the walking speed;
+* ``Push forward`` / ``Push backward``: a push of ``push_force`` N for ``push_duration`` s at
+  the torso COM (100 N x 0.1 s: the paper's push), added to the scenario's own pushes by the
+  push source, so it shows in the logged ``push`` like a scheduled one;
+* ``Reset``: back to the initial state (after a fall, the walk waits for it);
+* ``Camera: follow / free``: keep the camera beside the robot, or leave it to the mouse;
+* ``Stop``: end the session (as Ctrl-C does).
+
+For tests and scripts, :func:`start_live` returns the :class:`LiveSession` without running it;
+``session.advance_to(t)`` steps it (``realtime_rate=0``: as fast as possible), and the buttons
+can be pressed through Meshcat's API in between. Units: s, N, J/kg.
+"""
+
+from __future__ import annotations
+
+import dataclasses as dc
+import math
+import sys
+import time
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+from pydrake.geometry import Meshcat
+from pydrake.systems.analysis import Simulator
+from pydrake.systems.framework import BasicVector, Context, DiscreteValues, EventStatus, LeafSystem
+
+from lipwalk_drake import model
+from lipwalk_drake.diagram import BuiltDiagram, build_diagram, make_meshcat, make_simulator
+from lipwalk_drake.scenario import Scenario, ScenarioError, load_scenario
+
+__all__ = [
+    "BUTTONS",
+    "SLIDER",
+    "LiveControls",
+    "LiveSession",
+    "e_des_range",
+    "live",
+    "start_live",
+]
+
+#: The Meshcat slider of the desired orbit energy.
+SLIDER = "E_des [J/kg]"
+PUSH_FORWARD = "Push forward"
+PUSH_BACKWARD = "Push backward"
+RESET = "Reset"
+STOP = "Stop"
+CAMERA = "Camera: follow / free"
+#: Every button of the live page, with its keyboard shortcut.
+BUTTONS = {PUSH_FORWARD: "KeyF", PUSH_BACKWARD: "KeyB", RESET: "KeyR", STOP: "", CAMERA: "KeyC"}
+
+# A push starts at the first poll at or after the click; 1e-9 s absorbs t = k * dt rounding.
+_TIME_TOL = 1e-9
+# Discrete state of LiveControls.
+_E, _START, _FX, _FWD, _BWD = range(5)
+
+
+def e_des_range(scenario: Scenario) -> tuple[float, float]:
+    """The slider's range [J/kg]: 0 to E_max of eq (12).
+
+    Until issue 14 item 4 makes one E_max, the smaller of the two in use: the bound scenario
+    validation enforces (the hip LIP: X = trigger_ratio mu H, y0 = H) and the one plotted for
+    the planner's LIP point (:func:`lipwalk_drake.analysis.compare.e_max_of`).
+    """
+    from lipwalk_drake import lip
+    from lipwalk_drake.analysis.compare import e_max_of
+
+    pl = scenario.planner
+    x_hip = lip.step_trigger(scenario.contact.mu, pl.height, pl.trigger_ratio)
+    bound = min(lip.e_max(x_hip, pl.t_min, pl.height), e_max_of(scenario))
+    return 0.0, float(bound)
+
+
+class LiveControls(LeafSystem):
+    """Meshcat's E_des slider and push buttons as the walk's run-time commands.
+
+    Polls Meshcat every ``period`` s (a periodic discrete update; an initialization event reads
+    the slider and the click counts as they are, so a reset or a re-run does not replay old
+    clicks). A click counts at the first poll after it; its push then lasts ``push_duration``.
+
+    Output ports:
+        desired_orbit_energy (1): the slider's value [J/kg] at the last poll.
+        push_force_W (2): world [fx, fz] [N]: +-push_force along x during a push, else 0.
+
+    Args:
+        meshcat: where the slider and buttons are added (:data:`SLIDER`, :data:`BUTTONS`).
+        e_des: the slider's initial value [J/kg]; e_range: its (min, max) [J/kg].
+        push_force: the buttons' push [N]; push_duration: its length [s].
+        period: poll period [s].
+    """
+
+    def __init__(
+        self,
+        meshcat: Meshcat,
+        *,
+        e_des: float,
+        e_range: tuple[float, float],
+        push_force: float = 100.0,
+        push_duration: float = 0.1,
+        period: float = 0.01,
+    ) -> None:
+        super().__init__()
+        self.set_name("live_controls")
+        self._meshcat = meshcat
+        self._force = float(push_force)
+        self._duration = float(push_duration)
+        lo, hi = e_range
+        meshcat.AddSlider(
+            SLIDER,
+            min=lo,
+            max=hi,
+            step=0.01,
+            value=min(max(e_des, lo), hi),
+            decrement_keycode="ArrowLeft",
+            increment_keycode="ArrowRight",
+        )
+        for name, key in BUTTONS.items():
+            meshcat.AddButton(name, key)
+        initial = np.array([e_des, -math.inf, 0.0, 0.0, 0.0])
+        self._xd = self.DeclareDiscreteState(initial)
+        self.DeclareInitializationDiscreteUpdateEvent(self._read_counts)
+        self.DeclarePeriodicDiscreteUpdateEvent(period, 0.0, self._poll)
+        self.DeclareVectorOutputPort(
+            "desired_orbit_energy",
+            1,
+            self._calc_e_des,
+            prerequisites_of_calc={self.discrete_state_ticket(self._xd)},
+        )
+        self.DeclareVectorOutputPort(
+            "push_force_W",
+            2,
+            self._calc_push,
+            prerequisites_of_calc={self.time_ticket(), self.discrete_state_ticket(self._xd)},
+        )
+
+    def _read_counts(self, context: Context, xd: DiscreteValues) -> EventStatus:
+        mc = self._meshcat
+        x = xd.get_mutable_vector(self._xd)
+        x.SetAtIndex(_E, mc.GetSliderValue(SLIDER))
+        x.SetAtIndex(_START, -math.inf)
+        x.SetAtIndex(_FX, 0.0)
+        x.SetAtIndex(_FWD, mc.GetButtonClicks(PUSH_FORWARD))
+        x.SetAtIndex(_BWD, mc.GetButtonClicks(PUSH_BACKWARD))
+        return EventStatus.Succeeded()
+
+    def _poll(self, context: Context, xd: DiscreteValues) -> EventStatus:
+        mc = self._meshcat
+        old = context.get_discrete_state(self._xd).get_value()
+        x = xd.get_mutable_vector(self._xd)
+        x.SetAtIndex(_E, mc.GetSliderValue(SLIDER))
+        fwd = mc.GetButtonClicks(PUSH_FORWARD)
+        bwd = mc.GetButtonClicks(PUSH_BACKWARD)
+        if fwd > old[_FWD] or bwd > old[_BWD]:
+            x.SetAtIndex(_START, context.get_time())
+            x.SetAtIndex(_FX, self._force if fwd > old[_FWD] else -self._force)
+        x.SetAtIndex(_FWD, fwd)
+        x.SetAtIndex(_BWD, bwd)
+        return EventStatus.Succeeded()
+
+    def _calc_e_des(self, context: Context, out: BasicVector) -> None:
+        out.SetAtIndex(0, context.get_discrete_state(self._xd).GetAtIndex(_E))
+
+    def _calc_push(self, context: Context, out: BasicVector) -> None:
+        x = context.get_discrete_state(self._xd).get_value()
+        t = context.get_time()
+        active = x[_START] - _TIME_TOL <= t < x[_START] + self._duration - _TIME_TOL
+        out.SetFromVector([x[_FX] if active else 0.0, 0.0])
+
+
+@dc.dataclass
+class LiveSession:
+    """A live walk: the diagram, its simulator and the Meshcat page that steers it.
+
+    Attributes:
+        scenario: the scenario as run (its speed_commands replaced by the slider).
+        built: the diagram (``built.systems["live_controls"]`` the controls).
+        simulator: Drake's simulator; ``simulator.get_context()`` the live context.
+        meshcat: the page's server; url: where to open it.
+        fell: the fall (time [s], cause) since the last reset, or None.
+    """
+
+    scenario: Scenario
+    built: BuiltDiagram
+    simulator: Simulator
+    meshcat: Meshcat
+    url: str
+    keep_log: float = 60.0
+    fell: tuple[float, str] | None = None
+    _clicks: dict[str, int] = dc.field(default_factory=dict)
+    _follow: bool = True
+
+    @property
+    def time(self) -> float:
+        """Simulated time [s] since the start or the last reset."""
+        return self.simulator.get_context().get_time()
+
+    def clicked(self, name: str) -> bool:
+        """Whether button ``name`` was clicked since the last call (one of :data:`BUTTONS`)."""
+        n = self.meshcat.GetButtonClicks(name)
+        new = n > self._clicks.get(name, 0)
+        self._clicks[name] = n
+        return new
+
+    def advance_to(self, t: float) -> bool:
+        """Simulate up to time ``t`` [s] (stops early at a fall). Returns False on a fall."""
+        if self.fell is not None:
+            return False
+        status = self.simulator.AdvanceTo(t)
+        if status.reason() == status.ReturnReason.kReachedTerminationCondition:
+            return False
+        self._trim_log()
+        return self.fell is None
+
+    def reset(self) -> None:
+        """Back to the scenario's initial state at t = 0 (the slider keeps its value)."""
+        root = self.simulator.get_mutable_context()
+        root.SetTime(0.0)
+        self.built.diagram.SetDefaultContext(root)
+        plant_context = self.built.plant.GetMyMutableContextFromRoot(root)
+        from lipwalk_drake.diagram import initial_state
+
+        q0, v0 = initial_state(self.scenario)
+        self.built.plant.SetPositions(plant_context, q0)
+        self.built.plant.SetVelocities(plant_context, v0)
+        for sink in self.built.loggers.values():
+            sink.FindMutableLog(root).Clear()
+        self.fell = None
+        self.simulator.Initialize()
+        self.simulator.ResetStatistics()
+
+    def log(self) -> dict[str, np.ndarray]:
+        """The logged arrays since the start, the last reset or the last trim (at most
+        ``keep_log`` s), as :class:`lipwalk_drake.simulate.Run` documents them."""
+        from lipwalk_drake.simulate import collect_arrays
+
+        arrays = collect_arrays(self.built, self.simulator.get_context())
+        arrays.pop("_other_contacts", None)
+        return arrays
+
+    def follow_camera(self) -> None:
+        """Put the camera beside the robot (world -y side), looking at the hip."""
+        if not self._follow:
+            return
+        plant = self.built.plant
+        q = plant.GetPositions(plant.GetMyContextFromRoot(self.simulator.get_context()))
+        x = float(q[model.Q_X])
+        if math.isfinite(x):
+            self.meshcat.SetCameraPose(np.array([x, -2.6, 0.9]), np.array([x, 0.0, 0.5]))
+
+    def _trim_log(self) -> None:
+        """Clear the logs once they span more than ``keep_log`` s (bounded memory)."""
+        root = self.simulator.get_context()
+        state = self.built.loggers["state"].FindLog(root)
+        if state.num_samples() and state.sample_times()[-1] - state.sample_times()[0] > (
+            self.keep_log
+        ):
+            for sink in self.built.loggers.values():
+                sink.FindMutableLog(root).Clear()
+
+    def run(
+        self,
+        duration: float | None = None,
+        *,
+        chunk: float = 0.05,
+        echo: Callable[[str], None] | None = None,
+    ) -> LiveSession:
+        """Walk until Stop, Ctrl-C (or a notebook's interrupt), or ``duration`` simulated s.
+
+        After a fall the walk waits for Reset (with ``duration`` set, the session ends
+        instead). Meshcat is polled every ``chunk`` s of simulated time.
+        """
+        say = echo if echo is not None else print
+        for name in BUTTONS:
+            self.clicked(name)  # clicks before the run do not count
+        self.simulator.ResetStatistics()
+        try:
+            while duration is None or self.time < duration - 1e-9:
+                if self.clicked(STOP):
+                    say(f"stopped at t = {self.time:.2f} s")
+                    break
+                if self.clicked(CAMERA):
+                    self._follow = not self._follow
+                if self.clicked(RESET):
+                    self.reset()
+                    say("reset to the initial state")
+                if self.fell is not None:
+                    if duration is not None:
+                        break
+                    time.sleep(0.05)
+                    continue
+                t_next = self.time + chunk
+                if duration is not None:
+                    t_next = min(t_next, duration)
+                if not self.advance_to(t_next) and self.fell is not None:
+                    t, cause = self.fell
+                    say(
+                        f"the robot fell at t = {t:.2f} s ({cause}); press Reset in the "
+                        "browser to start again, Stop or Ctrl-C to quit"
+                    )
+                self.follow_camera()
+            else:
+                say(f"done at t = {self.time:.2f} s")
+        except KeyboardInterrupt:
+            say(f"stopped at t = {self.time:.2f} s")
+        target = self.simulator.get_target_realtime_rate()
+        actual = self.simulator.get_actual_realtime_rate()
+        if target > 0 and actual < 0.9 * target:
+            say(f"(this machine ran at {actual:.2f}x real time, short of the {target:g}x asked)")
+        return self
+
+
+def start_live(
+    scenario: Scenario | str | Path = "paper_edes05",
+    overrides: Sequence[str] = (),
+    *,
+    meshcat: Meshcat | None = None,
+    port: int | None = None,
+    realtime_rate: float = 1.0,
+    push_force: float = 100.0,
+    push_duration: float = 0.1,
+    keep_log: float = 60.0,
+) -> LiveSession:
+    """Build a live session (nothing simulated yet): the diagram with :class:`LiveControls`.
+
+    Args:
+        scenario: a Scenario, or a YAML path or bare name in ``diagrams/`` (with ``overrides``,
+            ``--set`` style). Its speed_commands are replaced by the slider.
+        meshcat: the server to use; None starts one on localhost (``port``, else the
+            scenario's ``output.meshcat_port``; 0: the first free one of 7000-7099).
+        realtime_rate: target multiple of real time (1: real time; 0: as fast as possible).
+        push_force: each button's push [N]; push_duration: its length [s].
+        keep_log: the logs are cleared once they span this long [s] (bounded memory).
+
+    Raises:
+        ScenarioError: a bad scenario or argument (before any server is started).
+    """
+    if not isinstance(scenario, Scenario):
+        scenario = load_scenario(scenario, list(overrides))
+    elif overrides:
+        from lipwalk_drake.scenario import apply_overrides, validate
+
+        scenario = apply_overrides(scenario, list(overrides))
+        validate(scenario)
+    _check(realtime_rate >= 0 and math.isfinite(realtime_rate), "realtime rate", realtime_rate)
+    _check(push_force >= 0 and math.isfinite(push_force), "push force [N]", push_force)
+    _check(0 < push_duration < math.inf, "push duration [s]", push_duration)
+    _check(keep_log > 0, "keep_log [s]", keep_log)
+    if port is not None:
+        _check(port == 0 or 1024 <= port <= 65535, "port", port, "0 (any free) or 1024-65535")
+    if scenario.controller.mode == "hold":
+        raise ScenarioError(
+            "controller.mode = 'hold' has no planner to steer: live mode needs a walking "
+            "controller (mode 'completed' or 'paper')"
+        )
+    scenario = dc.replace(scenario, speed_commands=[])
+    scenario.output = dc.replace(scenario.output, meshcat=True)
+    if meshcat is None:
+        meshcat = make_meshcat(scenario.output.meshcat_port if port is None else port)
+    controls = LiveControls(
+        meshcat,
+        e_des=scenario.planner.e_des,
+        e_range=e_des_range(scenario),
+        push_force=push_force,
+        push_duration=push_duration,
+        period=0.01,
+    )
+    built = build_diagram(scenario, meshcat=meshcat, commands=controls)
+    simulator = make_simulator(built)
+    simulator.set_target_realtime_rate(realtime_rate)
+    session = LiveSession(
+        scenario=scenario,
+        built=built,
+        simulator=simulator,
+        meshcat=meshcat,
+        url=meshcat.web_url(),
+        keep_log=keep_log,
+    )
+    from lipwalk_drake.simulate import _fall_check
+
+    plant = built.plant
+
+    def monitor(context) -> EventStatus:
+        x = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context))
+        cause = _fall_check(x[: model.NQ], x[model.NQ :], scenario)
+        if cause is not None and session.fell is None:
+            session.fell = (context.get_time(), cause)
+            return EventStatus.ReachedTermination(None, f"fall: {cause}")
+        return EventStatus.Succeeded()
+
+    simulator.set_monitor(monitor)
+    session.follow_camera()
+    return session
+
+
+def _check(ok: bool, what: str, value: object, limit: str = "must be >= 0 and finite") -> None:
+    if not ok:
+        raise ScenarioError(f"{what} = {value!r} is out of range: {limit}")
+
+
+def live(
+    scenario: Scenario | str | Path = "paper_edes05",
+    overrides: Sequence[str] = (),
+    *,
+    duration: float | None = None,
+    realtime_rate: float = 1.0,
+    port: int | None = None,
+    push_force: float = 100.0,
+    push_duration: float = 0.1,
+    echo: Callable[[str], None] | None = None,
+) -> LiveSession:
+    """Walk ``scenario`` live in Meshcat until Stop, Ctrl-C / interrupt, or ``duration`` s.
+
+    Prints the URL to open and what the controls do, then runs (see :class:`LiveSession`).
+    Returns the session: ``session.log()`` holds the last ``keep_log`` s of the walk.
+    """
+    session = start_live(
+        scenario,
+        overrides,
+        port=port,
+        realtime_rate=realtime_rate,
+        push_force=push_force,
+        push_duration=push_duration,
+    )
+    say = echo if echo is not None else print
+    say(
+        f"Meshcat live walk of {session.scenario.name}: open {session.url} in a browser.\n"
+        f"  slider {SLIDER!r}: the desired orbit energy (the walking speed)\n"
+        f"  {PUSH_FORWARD!r} / {PUSH_BACKWARD!r} (keys F / B): {push_force:g} N for "
+        f"{push_duration:g} s at the torso\n"
+        f"  {RESET!r} (R) restarts, {CAMERA!r} (C), {STOP!r} or Ctrl-C ends"
+        + ("" if duration is None else f"; ends by itself at t = {duration:g} s")
+    )
+    if hasattr(sys.stdout, "flush"):
+        sys.stdout.flush()
+    return session.run(duration, echo=say)
