@@ -1,11 +1,14 @@
-"""``lipwalk``: the command line. Argument parsing only; the work is done by the library.
+"""The ``lipwalk`` command line: argument parsing only; the work is done by the library.
 
-Exit status: 0 success, 1 the robot fell, 2 bad input (scenario, override, output folder).
+Every command validates all of its input before it creates a folder or simulates anything.
+Exit status: 0 success, 1 the robot fell, 2 bad input (scenario, override, argument, output
+folder: one line naming the field, its value and the limit, no traceback), 130 interrupted.
 """
 
 from __future__ import annotations
 
 import argparse
+import logging
 import sys
 from pathlib import Path
 
@@ -16,20 +19,143 @@ from lipwalk_drake.scenario import (
     load_scenario,
 )
 
+PAPER = "Online Biped Walking Pattern Generation with Contact Consistency"
 
-def _parser() -> argparse.ArgumentParser:
-    p = argparse.ArgumentParser(prog="lipwalk", description=__doc__.splitlines()[0])
-    sub = p.add_subparsers(dest="command", required=True)
-    r = sub.add_parser("run", help="simulate a scenario and write replay, log and summary")
-    r.add_argument(
+DESCRIPTION = (
+    "Simulate, in Drake, the planar 5-link point-foot biped of the paper "
+    f'"{PAPER}": linear-inverted-pendulum foot placement that tracks a desired orbit energy '
+    "while keeping the stance foot inside its friction cone, under a task-space controller."
+)
+
+EPILOG = """\
+examples:
+  lipwalk run                                   the paper's E_des = 0.5 J/kg walk with a push
+  lipwalk run paper_edes0 --set planner.e_des=0.2 --out out/slow
+  lipwalk replay out/paper_edes05               open the run's replay.html in a browser
+  lipwalk live                                  walk live in Meshcat: E_des slider, push buttons
+  lipwalk compare paper_edes0 paper_edes05      both paper energies on the same axes
+  lipwalk show-config paper_edes05 --set contact.mu=0.5 > my.yaml
+  lipwalk diagram                               the system diagram (Graphviz)
+
+A scenario is a YAML file or a bare name in diagrams/ (paper_edes05, paper_edes0, ...).
+Run "lipwalk COMMAND --help" for the options of each command.
+exit status: 0 success, 1 the robot fell, 2 bad input (one line names it), 130 interrupted.
+"""
+
+
+class _HelpFormatter(argparse.HelpFormatter):
+    """Wraps one-line descriptions, keeps multi-line text (the epilog) as written, and shows
+    every option's default.
+
+    An option whose help already says its default ("default ...") is left as written; a flag
+    shows "(default: off)", a repeatable option "(default: none)".
+    """
+
+    def _fill_text(self, text: str, width: int, indent: str) -> str:
+        if "\n" in text:
+            return "".join(indent + line for line in text.splitlines(keepends=True))
+        return super()._fill_text(text, width, indent)
+
+    def _get_help_string(self, action: argparse.Action) -> str:
+        text = action.help or ""
+        if "default" in text or action.default is argparse.SUPPRESS:
+            return text
+        if not action.option_strings and action.nargs not in ("?", "*"):
+            return text  # a required positional has no default
+        if isinstance(action, (argparse._StoreTrueAction, argparse._VersionAction)):
+            return text if isinstance(action, argparse._VersionAction) else f"{text} (default: off)"
+        if isinstance(action, argparse._HelpAction):
+            return text
+        if action.default in (None, []):
+            return f"{text} (default: none)"
+        return f"{text} (default: %(default)s)"
+
+
+def _version() -> str:
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        ours = version("lipwalk_drake")
+    except PackageNotFoundError:  # run from a checkout that was never installed
+        ours = "unknown (not installed)"
+    try:
+        drake = version("drake")
+    except PackageNotFoundError:
+        drake = "unknown"
+    return f"lipwalk {ours} (drake {drake}, Python {sys.version.split()[0]})"
+
+
+def _non_negative_int(text: str) -> int:
+    try:
+        value = int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number") from None
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"{value} is out of range: must be >= 0")
+    return value
+
+
+def _port(text: str) -> int:
+    value = _non_negative_int(text)
+    if value != 0 and not 1024 <= value <= 65535:
+        raise argparse.ArgumentTypeError(f"{value} is out of range: 0 (any free) or 1024-65535")
+    return value
+
+
+def _non_negative_float(text: str) -> float:
+    import math
+
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
+    if not (math.isfinite(value) and value >= 0):
+        raise argparse.ArgumentTypeError(f"{value} is out of range: must be >= 0 and finite")
+    return value
+
+
+def _positive_float(text: str) -> float:
+    value = _non_negative_float(text)
+    if value <= 0:
+        raise argparse.ArgumentTypeError(f"{value} is out of range: must be > 0")
+    return value
+
+
+def _scenario_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument(
         "scenario",
         nargs="?",
-        default=str(DEFAULT_SCENARIO),
-        help="scenario YAML (default diagrams/paper_edes05.yaml); a bare name is "
-        "looked up in diagrams/",
+        default=str(DEFAULT_SCENARIO.stem),
+        metavar="SCENARIO",
+        help="scenario YAML file, or a bare name looked up in diagrams/ (default paper_edes05)",
     )
+
+
+def _parser() -> argparse.ArgumentParser:
+    fmt = _HelpFormatter
+    p = argparse.ArgumentParser(
+        prog="lipwalk", description=DESCRIPTION, epilog=EPILOG, formatter_class=fmt
+    )
+    p.add_argument("--version", action="version", version=_version())
+    sub = p.add_subparsers(dest="command", required=True, metavar="COMMAND")
+
+    r = sub.add_parser(
+        "run",
+        help="simulate a scenario; write replay.html, log.npz, summary.json, figures/",
+        description="Simulate SCENARIO and write into --out: replay.html (a Meshcat replay "
+        "that opens offline), log.npz (every signal at 1 kHz), summary.json (the scenario as "
+        "run, the fall, the steps) and figures/ (the paper's Figs 6-9, PNG and SVG). Earlier "
+        "outputs there that this run does not write (e.g. replay.html after --no-replay) are "
+        "removed; other files stay.",
+        formatter_class=fmt,
+    )
+    _scenario_argument(r)
     r.add_argument(
-        "--out", type=Path, default=None, help="output folder (default out/<scenario name>)"
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="output folder (default out/<scenario name>)",
     )
     add_override_argument(r)
     r.add_argument("--no-replay", action="store_true", help="skip the Meshcat recording")
@@ -40,18 +166,25 @@ def _parser() -> argparse.ArgumentParser:
         "compare",
         help="run several scenarios (or load run folders) and overlay them, with a table",
         description="Simulate each SCENARIO (once per --variant) or load each run folder, then "
-        "write comparison.md, comparison.csv and figures/ (all runs on the same axes) to --out. "
-        "Example: lipwalk compare paper_edes0 paper_edes05; lipwalk compare paper_edes05 "
-        "--variant controller.mode=paper --variant controller.mode=completed",
+        "write comparison.md, comparison.csv and figures/ (all runs on the same axes) to --out, "
+        "and each simulated run's log into --out/runs/. The table's metrics are those of "
+        "lipwalk_drake.metrics.judge_walk (docs/metrics.md). Example: lipwalk compare "
+        "paper_edes0 paper_edes05; lipwalk compare paper_edes05 --variant controller.mode=paper "
+        "--variant controller.mode=completed",
+        formatter_class=fmt,
     )
     c.add_argument(
         "scenarios",
         nargs="+",
         metavar="SCENARIO",
-        help="scenario YAML or bare name in diagrams/, or a folder written by `lipwalk run`",
+        help="scenario YAML or bare name in diagrams/, or a folder written by lipwalk run",
     )
     c.add_argument(
-        "--out", type=Path, default=None, help="output folder (default out/compare_<names>)"
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="output folder (default out/compare_<names>)",
     )
     add_override_argument(
         c, help="override applied to every scenario, e.g. --set duration=4 (repeatable)"
@@ -63,30 +196,101 @@ def _parser() -> argparse.ArgumentParser:
         default=[],
         metavar="KEY=VALUE[,KEY=VALUE]",
         help="run every scenario once more with these overrides (repeatable); "
-        "an empty string is the scenario as it is",
+        'an empty string "" is the scenario as it is',
     )
     c.add_argument("--quiet", action="store_true", help="no progress bars")
 
     d = sub.add_parser(
         "diagram",
-        help="write the system diagram as Graphviz text (and SVG when `dot` is installed)",
+        help="write the system diagram as Graphviz text (and SVG where Graphviz is installed)",
+        description="Write SCENARIO's system diagram to --out/diagram.dot, and diagram.svg "
+        "where Graphviz's dot program is installed (otherwise a message says how to make it).",
+        formatter_class=fmt,
     )
+    _scenario_argument(d)
     d.add_argument(
-        "scenario",
-        nargs="?",
-        default=str(DEFAULT_SCENARIO),
-        help="scenario YAML or bare name (default diagrams/paper_edes05.yaml)",
-    )
-    d.add_argument(
-        "--out", type=Path, default=None, help="output folder (default out/<scenario name>)"
+        "--out",
+        type=Path,
+        default=None,
+        metavar="DIR",
+        help="output folder (default out/<scenario name>)",
     )
     add_override_argument(d)
     d.add_argument(
         "--max-depth",
-        type=int,
+        type=_non_negative_int,
         default=None,
-        help="how many levels of subdiagrams to expand (default all)",
+        metavar="LEVELS",
+        help="how many levels of subdiagrams to expand, >= 0 (default all)",
     )
+
+    s = sub.add_parser(
+        "show-config",
+        help="print the fully resolved scenario YAML, every default included",
+        description="Print SCENARIO with its --set overrides applied and every field filled "
+        "in (defaults included), as YAML that lipwalk run accepts back. Validated first.",
+        formatter_class=fmt,
+    )
+    _scenario_argument(s)
+    add_override_argument(s)
+
+    rp = sub.add_parser(
+        "replay",
+        help="open a run's replay.html in a browser, or serve its folder on localhost",
+        description="Open DIR/replay.html (written by lipwalk run) in the default browser. The "
+        "file is self-contained and works offline. With --serve, serve DIR over HTTP on "
+        "localhost instead (e.g. for a browser on another machine through an SSH tunnel) and "
+        "print the URL; Ctrl-C stops the server.",
+        formatter_class=fmt,
+    )
+    rp.add_argument("folder", metavar="DIR", type=Path, help="a run folder, or its replay.html")
+    rp.add_argument("--serve", action="store_true", help="serve DIR on localhost over HTTP")
+    rp.add_argument(
+        "--port",
+        type=_port,
+        default=0,
+        help="TCP port for --serve; 0 takes a free one (default 0)",
+    )
+
+    lv = sub.add_parser(
+        "live",
+        help="walk live in a Meshcat browser tab: E_des slider, push buttons",
+        description="Simulate SCENARIO in real time in Meshcat and print the URL to open. The "
+        "page has a slider for E_des [J/kg] (the planner's desired orbit energy, i.e. the "
+        "walking speed), buttons that push the robot forward or backward (--push-force N for "
+        "--push-duration s at the torso, keys F and B), Reset (R), a camera toggle (C) and "
+        "Stop. Runs until Stop or Ctrl-C (or --duration). The scenario's speed_commands are "
+        "replaced by the slider; its pushes still happen.",
+        formatter_class=fmt,
+    )
+    _scenario_argument(lv)
+    add_override_argument(lv)
+    lv.add_argument(
+        "--port",
+        type=_port,
+        default=None,
+        help="Meshcat TCP port; 0 takes the first free one of 7000-7099 "
+        "(default the scenario's output.meshcat_port, 0)",
+    )
+    lv.add_argument(
+        "--rate",
+        type=_non_negative_float,
+        default=1.0,
+        metavar="FACTOR",
+        help="target speed as a multiple of real time [-]; 0 runs as fast as possible",
+    )
+    lv.add_argument(
+        "--duration",
+        type=_positive_float,
+        default=None,
+        metavar="SECONDS",
+        help="end after this much simulated time [s] (default: until Stop or Ctrl-C)",
+    )
+    lv.add_argument("--push-force", type=_non_negative_float, default=100.0, help="button push [N]")
+    lv.add_argument(
+        "--push-duration", type=_positive_float, default=0.1, help="button push length [s]"
+    )
+
     from lipwalk_drake.analysis import limit_cycle, study, sweep
 
     for module in (sweep, limit_cycle, study):
@@ -95,12 +299,12 @@ def _parser() -> argparse.ArgumentParser:
 
 
 def _writable(out: Path) -> bool:
-    """Whether output folder ``out`` can be written; says why not on stderr."""
-    from lipwalk_drake.outputs import check_writable
+    """Whether output folder ``out`` can be written (nothing is created); says why not."""
+    from lipwalk_drake.outputs import OutputError, check_writable
 
     try:
         check_writable(out)
-    except OSError as err:
+    except OutputError as err:
         print(f"lipwalk: {err}", file=sys.stderr)
         return False
     return True
@@ -126,6 +330,11 @@ def _cmd_run(args: argparse.Namespace) -> int:
     )
     for kind, path in written.items():
         print(f"  {kind}: {path}")
+    if "replay" in written:
+        print(
+            f"open the replay: lipwalk replay {out}  (or open {written['replay']} in any "
+            "browser; it works offline)"
+        )
     if result.fell:
         print(
             f"lipwalk: the robot FELL at t = {result.fall_time:.3f} s ({result.fall_cause})",
@@ -143,9 +352,7 @@ def _cmd_compare(args: argparse.Namespace) -> int:
     else:
         names = [Path(s).stem for s in args.scenarios]
         out = Path("out") / ("compare_" + "_vs_".join(names))[:120]
-    if not _writable(out):
-        return 2
-    result = compare(
+    result = compare(  # validates every input and the folder before simulating or writing
         args.scenarios,
         out,
         overrides=args.overrides,
@@ -174,25 +381,94 @@ def _cmd_diagram(args: argparse.Namespace) -> int:
     return 0
 
 
+def _cmd_show_config(args: argparse.Namespace) -> int:
+    from lipwalk_drake.scenario import dump_scenario
+
+    scenario = load_scenario(args.scenario, list(args.overrides))
+    sets = "".join(f" --set {o}" for o in args.overrides)
+    print(f"# lipwalk show-config {args.scenario}{sets}: every field, defaults included")
+    print(dump_scenario(scenario), end="")
+    return 0
+
+
+def _cmd_replay(args: argparse.Namespace) -> int:
+    from lipwalk_drake.replay import open_replay, replay_file, serve_replay
+
+    try:
+        html = replay_file(args.folder)
+    except FileNotFoundError as err:
+        print(f"lipwalk replay: {err}", file=sys.stderr)
+        return 2
+    if args.serve:
+        try:
+            serve_replay(html, port=args.port)
+        except OSError as err:
+            print(f"lipwalk replay: cannot serve on port {args.port}: {err}", file=sys.stderr)
+            return 2
+        return 0
+    if open_replay(html):
+        print(f"opened {html} in the browser")
+    else:
+        print(
+            f"no browser could be started here; open {html} in a browser yourself, or "
+            f"serve it: lipwalk replay {args.folder} --serve"
+        )
+    return 0
+
+
+def _cmd_live(args: argparse.Namespace) -> int:
+    from lipwalk_drake.live import live
+
+    live(
+        args.scenario,
+        list(args.overrides),
+        duration=args.duration,
+        realtime_rate=args.rate,
+        port=args.port,
+        push_force=args.push_force,
+        push_duration=args.push_duration,
+        echo=lambda line: print(line, flush=True),
+    )
+    return 0
+
+
+_COMMANDS = {
+    "run": _cmd_run,
+    "compare": _cmd_compare,
+    "diagram": _cmd_diagram,
+    "show-config": _cmd_show_config,
+    "replay": _cmd_replay,
+    "live": _cmd_live,
+}
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Entry point of the ``lipwalk`` console script."""
+    """Entry point of the ``lipwalk`` console script; returns the exit status."""
+    from lipwalk_drake.outputs import OutputError
+
     args = _parser().parse_args(argv)
+    # Drake logs "Meshcat listening for connections at http://localhost:7000" (INFO) for every
+    # run's recorder, a server that is gone when the command exits: the commands say where the
+    # replay is instead (lipwalk live prints its own URL). Warnings still show.
+    drake_logger = logging.getLogger("drake")
+    if drake_logger.getEffectiveLevel() < logging.WARNING:
+        drake_logger.setLevel(logging.WARNING)
     try:
         if hasattr(args, "func"):
             return args.func(args)
-        if args.command == "run":
-            return _cmd_run(args)
-        if args.command == "compare":
-            return _cmd_compare(args)
-        if args.command == "diagram":
-            return _cmd_diagram(args)
+        return _COMMANDS[args.command](args)
     except ScenarioError as err:
         print(f"lipwalk: bad scenario: {err}", file=sys.stderr)
+        return 2
+    except OutputError as err:
+        print(f"lipwalk: {err}", file=sys.stderr)
         return 2
     except FileNotFoundError as err:
         print(f"lipwalk: {err}", file=sys.stderr)
         return 2
-    return 2
+    except KeyboardInterrupt:
+        print("lipwalk: interrupted", file=sys.stderr)
+        return 130
 
 
 if __name__ == "__main__":

@@ -149,3 +149,201 @@ def test_unwritable_out_fails_before_simulating(tmp_path):
     proc = lipwalk("run", "bare_plant_hold", "--out", str(blocker / "sub"))
     assert proc.returncode == 2
     assert "not writable" in proc.stderr and "Traceback" not in proc.stderr
+
+
+# --- issue 14: a new user's path ------------------------------------------------------------
+
+
+def _help(*args) -> str:
+    """The text of ``lipwalk ARGS --help`` (argparse exits 0 after printing it)."""
+    import contextlib
+    import io
+
+    from lipwalk_drake.cli import main
+
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf), pytest.raises(SystemExit) as done:
+        main([*args, "--help"])
+    assert done.value.code == 0
+    return buf.getvalue()
+
+
+OUR_COMMANDS = ("run", "compare", "diagram", "show-config", "replay", "live")
+
+
+def _option_help(text: str, option: str) -> str:
+    """The help block of ``option`` in a rendered ``--help`` (options section only)."""
+    blocks = re.split(r"\n(?=  -)", text.split("\noptions:\n", 1)[1])
+    (block,) = [b for b in blocks if re.match(rf"\s+(-\w, )?{re.escape(option)}\b", b)]
+    return block
+
+
+def test_top_level_help_is_plain_text_not_a_docstring():
+    text = _help()
+    assert "``" not in text and "Argument parsing only" not in text
+    description = text.split("\n\n")[1]
+    assert "Online Biped Walking Pattern Generation with Contact Consistency" in " ".join(
+        description.split()
+    )
+    for command in OUR_COMMANDS:
+        assert command in text
+    assert "exit status" in text
+
+
+@pytest.mark.parametrize("command", OUR_COMMANDS)
+def test_every_option_shows_its_default_and_no_rst(command):
+    from lipwalk_drake.cli import _parser
+
+    text = _help(command)
+    assert "``" not in text
+    sub = next(a for a in _parser()._actions if a.dest == "command").choices[command]
+    for action in sub._actions:
+        if action.dest == "help" or not action.option_strings:
+            continue
+        # the rendered help of this option says its default
+        assert "default" in _option_help(text, action.option_strings[-1]), (command, action)
+
+
+def test_numeric_options_name_their_unit():
+    text = _help("live")
+    for option, unit in (("--duration", "[s]"), ("--push-force", "[N]"), ("--rate", "[-]")):
+        assert unit in _option_help(text, option), option
+
+
+def test_version_is_the_package_metadata():
+    from importlib.metadata import version
+
+    proc = lipwalk("--version")
+    assert proc.returncode == 0
+    assert proc.stdout.startswith(f"lipwalk {version('lipwalk_drake')} ")
+
+
+def test_run_says_how_to_open_the_replay_not_a_dead_meshcat_url(short_run):
+    out, proc = short_run
+    assert "Meshcat listening" not in proc.stdout + proc.stderr
+    assert "localhost:70" not in proc.stdout + proc.stderr
+    assert f"lipwalk replay {out}" in proc.stdout
+
+
+def test_rerun_without_replay_leaves_only_its_own_outputs(short_run, tmp_path):
+    import shutil
+
+    out, _ = short_run
+    folder = tmp_path / "run"
+    shutil.copytree(out, folder)
+    (folder / "notes.txt").write_text("the user's own file")
+    assert (folder / "replay.html").is_file() and (folder / "figures").is_dir()
+    proc = lipwalk(
+        "run",
+        "bare_plant_hold",
+        "--out",
+        str(folder),
+        "--set",
+        "duration=0.2",
+        "--no-replay",
+        "--no-figures",
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert sorted(p.name for p in folder.iterdir()) == ["log.npz", "notes.txt", "summary.json"]
+    assert json.loads((folder / "summary.json").read_text())["scenario"]["duration"] == 0.2
+
+
+@pytest.mark.parametrize(
+    "args",
+    [
+        ("compare", "paper_edes05", "nosuch"),
+        ("compare", "paper_edes05", "--variant", "foo.bar=1"),
+        ("compare", "paper_edes05", "--set", "contact.mu=-1"),
+        ("run", "nosuch"),
+        ("run", "--set", "planner.e_dez=0.3"),
+        ("diagram", "--set", "duration=fast"),
+        ("diagram", "--max-depth", "-1"),
+        ("show-config", "nosuch"),
+        ("live", "--set", "planner.e_dez=0.3"),
+        ("live", "--rate", "-1"),
+        ("live", "bare_plant_hold"),
+        ("replay", "nosuch"),
+    ],
+    ids=lambda a: " ".join(a),
+)
+def test_failed_commands_exit_2_and_create_nothing(args, tmp_path):
+    proc = lipwalk(*args, cwd=tmp_path)
+    assert proc.returncode == 2, proc.stdout + proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_show_config_prints_every_field_resolved_and_loads_back(tmp_path):
+    import dataclasses as dc
+
+    from lipwalk_drake.scenario import Scenario, load_scenario
+
+    proc = lipwalk("show-config", "paper_edes0", "--set", "contact.mu=0.35")
+    assert proc.returncode == 0, proc.stderr
+    path = tmp_path / "resolved.yaml"
+    path.write_text(proc.stdout)
+    again = load_scenario(path)
+    assert again == load_scenario("paper_edes0", ["contact.mu=0.35"])
+    assert again.contact.mu == 0.35 and again.planner.e_des == 0.0
+
+    def leaves(cls, prefix=""):
+        for f in dc.fields(cls):
+            if dc.is_dataclass(f.type):
+                yield from leaves(f.type, f"{prefix}{f.name}.")
+            else:
+                yield f.name
+
+    # defaults included: every field of the schema is spelled out
+    for name in leaves(Scenario):
+        assert f"{name}:" in proc.stdout, name
+
+
+def test_replay_opens_the_file_in_a_browser(short_run, tmp_path):
+    import os
+
+    out, _ = short_run
+    seen = tmp_path / "browser_was_given.txt"
+    fake = tmp_path / "fake-browser"
+    fake.write_text(f'#!/bin/sh\necho "$1" > {seen}\n')
+    fake.chmod(0o755)
+    env = dict(os.environ, BROWSER=str(fake))
+    proc = subprocess.run(
+        [sys.executable, "-m", "lipwalk_drake", "replay", str(out)],
+        cwd=REPO,
+        capture_output=True,
+        text=True,
+        timeout=60,
+        env=env,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert seen.read_text().strip() == (out / "replay.html").resolve().as_uri()
+
+
+def test_replay_of_a_run_without_replay_says_why(tmp_path):
+    (tmp_path / "summary.json").write_text("{}")
+    proc = lipwalk("replay", str(tmp_path))
+    assert proc.returncode == 2 and "--no-replay" in proc.stderr
+    assert "Traceback" not in proc.stderr
+
+
+def test_replay_serve_serves_the_file_until_interrupted(short_run):
+    import signal
+    import urllib.request
+
+    out, _ = short_run
+    proc = subprocess.Popen(
+        [sys.executable, "-m", "lipwalk_drake", "replay", str(out), "--serve", "--port", "0"],
+        cwd=REPO,
+        stdout=subprocess.PIPE,
+        stderr=subprocess.PIPE,
+        text=True,
+    )
+    try:
+        line = proc.stdout.readline()
+        url = re.search(r"http://localhost:\d+/replay\.html", line).group(0)
+        with urllib.request.urlopen(url, timeout=10) as response:
+            assert response.read() == (out / "replay.html").read_bytes()
+    finally:
+        proc.send_signal(signal.SIGINT)
+        _, err = proc.communicate(timeout=20)
+    assert proc.returncode == 0 and "Traceback" not in err

@@ -64,7 +64,7 @@ def test_run_metrics_of_a_known_gait():
     m = run_metrics(run)
     assert m["falls"] == 1 and m["fall_time"] == 1.7
     assert m["steps"] == 5
-    assert m["mean_speed"] == pytest.approx(0.75)  # hip x = 0.75 t
+    assert m["speed_last_3s"] == pytest.approx(0.75)  # hip x = 0.75 t
     assert m["peak_friction_ratio"] == pytest.approx(0.3, abs=1e-4)  # |Fx| = 0.3 Fz |sin|
     assert m["mu"] == 0.5
     assert m["max_slip"] == pytest.approx(0.0)  # each stance foot stands still
@@ -94,7 +94,39 @@ def test_write_table_markdown_and_csv(tmp_path):
     assert [r["label"] for r in table] == ["run a", "run b"]
     assert [r["falls"] for r in table] == ["0", "1"]
     assert table[0]["fall_time [s]"] == ""  # no fall: an empty cell, not "nan"
-    assert "mean_speed [m/s]" in table[0] and "peak_torque [N*m]" in table[0]
+    assert "speed_last_3s [m/s]" in table[0] and "peak_torque [N*m]" in table[0]
+
+
+def _walk_that_speeds_up() -> object:
+    """5 s: the hip at 0.5 m/s for 2 s, then 1.0 m/s; the hip orbit energy 0.2 J/kg until
+    1.99 s, then 0.45 J/kg; E_des 0.5. Over the run the mean speed is 0.9 m/s."""
+    run = synthetic_run(n=5001)
+    t = run.arrays["t"]
+    x = np.where(t < 2.0, 0.5 * t, 1.0 + (t - 2.0))
+    run.arrays["hip_xy"][:, 0] = x
+    run.arrays["q"][:, 0] = x
+    run.arrays["orbit_energy"] = np.where(t < 1.99, 0.2, 0.45)
+    run.scenario.planner.e_des = 0.5
+    return run
+
+
+def test_compare_metrics_are_the_judges_with_its_names():
+    from lipwalk_drake import metrics, model
+    from lipwalk_drake.analysis.compare import METRIC_NAMES, TABLE_COLUMNS
+
+    run = _walk_that_speeds_up()
+    m = run_metrics(run)
+    assert m["speed_last_3s"] == pytest.approx(1.0)  # not 0.9, the mean over the run
+    assert m["energy_last_3s"] == pytest.approx(0.45)
+    assert m["energy_error_last_3s"] == pytest.approx(-0.05)  # signed, not an RMS
+    j = metrics.judge_walk(run.arrays, run.scenario.contact.mu, 0.5, model.FOOT_RADIUS)
+    assert (m["speed_last_3s"], m["energy_error_last_3s"]) == (j["speed"], j["energy_error"])
+    # one name per metric: the judged columns carry METRIC_NAMES, and no two columns share one
+    headers = {key: name for key, name, *_ in TABLE_COLUMNS}
+    assert headers["speed_last_3s"] == METRIC_NAMES["speed"][0] == "speed, last 3 s"
+    assert headers["energy_error_last_3s"] == METRIC_NAMES["energy_error"][0]
+    assert len(set(headers.values())) == len(headers)
+    assert not any(name in ("mean speed", "energy error (RMS)") for name in headers.values())
 
 
 def test_parse_variant_keeps_list_values():
@@ -143,7 +175,8 @@ def test_compare_table_matches_each_runs_summary(compared):
         assert int(row["steps"]) == len(summary["steps"])
         log = np.load(folder / "log.npz")
         t, x = log["t"], log["hip_xy"][:, 0]
-        assert float(row["mean_speed [m/s]"]) == pytest.approx((x[-1] - x[0]) / (t[-1] - t[0]))
+        # runs shorter than 3 s: the last 3 s are the whole run
+        assert float(row["speed_last_3s [m/s]"]) == pytest.approx((x[-1] - x[0]) / (t[-1] - t[0]))
         assert float(row["peak_torque [N*m]"]) == pytest.approx(np.max(np.abs(log["tau"])))
     # The bare plant tips over at about 0.85 s: standing at 0.3 s, fallen by 1.2 s.
     falls = {row["label"]: int(row["falls"]) for row in table}
@@ -152,6 +185,21 @@ def test_compare_table_matches_each_runs_summary(compared):
         "bare_plant_hold [duration=1.2, fall.stop_on_fall=true]": 1,
     }
     assert "| bare_plant_hold [duration=0.3] | 0 |" in proc.stdout
+
+
+def test_compare_again_keeps_only_its_own_runs(compared, tmp_path):
+    import shutil
+
+    out, _ = compared
+    folder = tmp_path / "again"
+    shutil.copytree(out, folder)
+    (folder / "notes.txt").write_text("the user's own file")
+    assert len(list((folder / "runs").iterdir())) == 2
+    proc = lipwalk("compare", "bare_plant_hold", "--set", "duration=0.2", "--out", str(folder))
+    assert proc.returncode == 0, proc.stderr
+    assert [p.name for p in (folder / "runs").iterdir()] == ["bare_plant_hold"]
+    assert len(list(csv.DictReader(open(folder / "comparison.csv")))) == 1
+    assert (folder / "notes.txt").is_file()
 
 
 def test_compare_writes_overlaid_figures(compared):

@@ -26,6 +26,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from lipwalk_drake.simulate import Run
 
 __all__ = [
+    "METRIC_NAMES",
     "TABLE_COLUMNS",
     "CompareResult",
     "compare",
@@ -33,6 +34,7 @@ __all__ = [
     "e_max_of",
     "load_run",
     "parse_variant",
+    "plan_compare",
     "push_intervals",
     "run_label",
     "run_metrics",
@@ -45,18 +47,39 @@ FZ_LOADED = 20.0
 #: Touchdown transient [s] left out of the per-step mean energy.
 TOUCHDOWN_WINDOW = 0.03
 
-#: (key, header, unit, format) of the comparison table, in column order.
+#: One name and unit per quantity of :func:`lipwalk_drake.metrics.judge_walk` (the reference
+#: judge, defaults last = 3 s, window = 30 ms), keyed by judge_walk's own keys. Every table that
+#: shows one of them uses this name: ``lipwalk compare``, ``benchmarks/walking_report.py`` and
+#: docs/results.md; docs/metrics.md gives each definition.
+METRIC_NAMES: dict[str, tuple[str, str]] = {
+    "steps": ("steps", ""),
+    "speed": ("speed, last 3 s", "m/s"),
+    "energy_mean": ("step energy, last 3 s", "J/kg"),
+    "energy_error": ("step energy error, last 3 s", "J/kg"),
+    "peak_ratio": ("peak |Fx|/Fz", ""),
+    "max_slip": ("max slip", "m"),
+    "peak_torque": ("peak |tau|", "N*m"),
+}
+
+
+def _judged(key: str) -> tuple[str, str]:
+    return METRIC_NAMES[key]
+
+
+#: (key, header, unit, format) of the comparison table, in column order. The judged columns
+#: carry :data:`METRIC_NAMES`' names (their keys name the window: ``speed_last_3s``).
 TABLE_COLUMNS: tuple[tuple[str, str, str, str], ...] = (
     ("label", "run", "", "{}"),
     ("falls", "falls", "", "{:d}"),
     ("fall_time", "fall time", "s", "{:.3f}"),
-    ("steps", "steps", "", "{:d}"),
-    ("mean_speed", "mean speed", "m/s", "{:.3f}"),
-    ("energy_error", "energy error (RMS)", "J/kg", "{:.3f}"),
-    ("peak_friction_ratio", "peak friction ratio |Fx|/Fz", "", "{:.3f}"),
+    ("steps", *_judged("steps"), "{:d}"),
+    ("speed_last_3s", *_judged("speed"), "{:.3f}"),
+    ("energy_last_3s", *_judged("energy_mean"), "{:.3f}"),
+    ("energy_error_last_3s", *_judged("energy_error"), "{:+.3f}"),
+    ("peak_friction_ratio", *_judged("peak_ratio"), "{:.3f}"),
     ("mu", "mu", "", "{:.2f}"),
-    ("max_slip", "max slip", "m", "{:.4f}"),
-    ("peak_torque", "peak torque |tau|", "N*m", "{:.1f}"),
+    ("max_slip", *_judged("max_slip"), "{:.4f}"),
+    ("peak_torque", *_judged("peak_torque"), "{:.1f}"),
     ("torque_limit", "torque limit", "N*m", "{:.0f}"),
 )
 
@@ -158,24 +181,21 @@ def _nanmax(x: np.ndarray) -> float:
 
 
 def run_metrics(run: Run) -> dict:
-    """The comparison metrics of one run (see :data:`TABLE_COLUMNS`).
+    """The comparison metrics of one run (see :data:`TABLE_COLUMNS`), each the quantity of the
+    same name of :func:`lipwalk_drake.metrics.judge_walk` (last 3 s, 30 ms windows, Fz > 20 N).
 
     falls: 1 if the run fell, else 0; fall_time [s] or NaN; steps: number of stance changes;
-    mean_speed: hip x travel over the logged time [m/s]; energy_error: RMS over the steps of
-    the per-step mean hip orbit energy minus the scenario's E_des [J/kg]; peak_friction_ratio:
-    the largest |Fx|/Fz of the stance foot while loaded (Fz > 20 N), eq (7), outside the 30 ms
-    after each touchdown; max_slip: the largest sliding of the loaded stance foot's material
-    point within one stance [m] (rolling excluded; metrics.judge_walk); peak_torque: the
-    largest |tau| of any joint [N*m].
+    speed_last_3s: hip x travel over the last 3 s of the log divided by that time [m/s];
+    energy_last_3s: the mean over the stances that start in the last 3 s of each stance's mean
+    hip orbit energy (eq 3) [J/kg]; energy_error_last_3s: that minus the scenario's E_des
+    [J/kg]; peak_friction_ratio: the largest |Fx|/Fz of the stance foot while loaded, eq (7),
+    outside the 30 ms after each touchdown; max_slip: the largest sliding of the loaded stance
+    foot's material point within one stance [m] (rolling excluded); peak_torque: the largest
+    |tau| of any joint [N*m].
     """
     a = run.arrays
     t = a["t"]
-    hip_x = a["hip_xy"][:, 0]
-    span = float(t[-1] - t[0]) if len(t) > 1 else 0.0
-    speed = float(hip_x[-1] - hip_x[0]) / span if span > 0 else math.nan
-    steps = step_table(run)
-    err = steps["energy"] - run.scenario.planner.e_des
-    err = err[np.isfinite(err)]
+    nan = math.nan
     judged = (
         metrics.judge_walk(
             a,
@@ -185,17 +205,18 @@ def run_metrics(run: Run) -> dict:
             fz_min=FZ_LOADED,
         )
         if len(t)
-        else {"peak_ratio": math.nan, "max_slip": math.nan}
+        else {}
     )
     return {
         "falls": int(bool(run.fell)),
         "fall_time": math.nan if run.fall_time is None else float(run.fall_time),
         "steps": len(run.steps),
-        "mean_speed": speed,
-        "energy_error": float(np.sqrt(np.mean(err**2))) if err.size else math.nan,
-        "peak_friction_ratio": judged["peak_ratio"],
+        "speed_last_3s": judged.get("speed", nan),
+        "energy_last_3s": judged.get("energy_mean", nan),
+        "energy_error_last_3s": judged.get("energy_error", nan),
+        "peak_friction_ratio": judged.get("peak_ratio", nan),
         "mu": float(run.scenario.contact.mu),
-        "max_slip": judged["max_slip"],
+        "max_slip": judged.get("max_slip", nan),
         "peak_torque": _nanmax(np.abs(a["tau"])),
         "torque_limit": float(run.scenario.controller.torque_limit),
     }
@@ -220,7 +241,7 @@ def _md(text: str) -> str:
 def write_table(rows: Sequence[dict], out: Path, stem: str = "comparison") -> dict[str, Path]:
     """Write ``rows`` as ``<stem>.md`` (a Markdown table) and ``<stem>.csv`` into ``out``.
 
-    CSV headers carry the unit in brackets (``mean_speed [m/s]``); missing values (NaN) are
+    CSV headers carry the unit in brackets (``speed_last_3s [m/s]``); missing values (NaN) are
     empty cells in both files.
     """
     from lipwalk_drake.outputs import write_atomic
@@ -314,6 +335,52 @@ class CompareResult:
     files: dict[str, list[Path]]
 
 
+def plan_compare(
+    specs: Sequence[str | Path],
+    *,
+    overrides: Sequence[str] = (),
+    variants: Sequence[str] = (),
+) -> list[tuple[str, Path | Scenario]]:
+    """Validate every input of :func:`compare` and return what it will do, in order.
+
+    Returns:
+        (label, a run folder to load | a validated Scenario to simulate) per run.
+
+    Raises:
+        ScenarioError: a bad scenario, override or variant (nothing is simulated or written).
+    """
+    from lipwalk_drake.scenario import ScenarioError, load_scenario
+
+    if not specs:
+        raise ScenarioError("compare needs at least one scenario or run folder")
+    parsed = [parse_variant(v) for v in variants] or [[]]
+    plan: list[tuple[str, Path | Scenario]] = []
+    for spec in specs:
+        p = Path(spec)
+        if p.is_dir():
+            if not (p / "log.npz").is_file() or not (p / "summary.json").is_file():
+                raise ScenarioError(
+                    f"{p} is a folder but not a lipwalk run folder (no log.npz and summary.json)"
+                )
+            plan.append((p.name, p))
+            continue
+        for var in parsed:
+            scenario = load_scenario(spec, [*overrides, *var, "output.meshcat=false"])
+            plan.append((run_label(scenario.name, var), scenario))
+    return plan
+
+
+def _unique_slugs(labels: Sequence[str]) -> list[str]:
+    """A folder name per label, made unique with _2, _3, ... where two labels slug alike."""
+    seen: dict[str, int] = {}
+    out = []
+    for label in labels:
+        slug = _slug(label)
+        seen[slug] = seen.get(slug, 0) + 1
+        out.append(slug if seen[slug] == 1 else f"{slug}_{seen[slug]}")
+    return out
+
+
 def compare(
     specs: Sequence[str | Path],
     out: Path,
@@ -324,6 +391,10 @@ def compare(
     write_runs: bool = True,
 ) -> CompareResult:
     """Run (or load) several runs and draw them on the same axes with a metrics table.
+
+    Every input is validated (:func:`plan_compare`) and ``out`` checked writable before
+    anything is simulated or created. A folder written before by ``compare`` keeps only this
+    comparison's outputs (earlier ``runs/<label>/`` folders not in it are removed).
 
     Args:
         specs: each a scenario (YAML path or bare name in ``diagrams/``) to simulate, or a
@@ -337,25 +408,19 @@ def compare(
 
     Raises:
         ScenarioError: a bad scenario or override (before any simulation).
+        OutputError: ``out`` cannot be written (before any simulation).
     """
-    from lipwalk_drake import plots
-    from lipwalk_drake.scenario import load_scenario
+    from lipwalk_drake import outputs, plots
 
-    parsed = [parse_variant(v) for v in variants] or [[]]
-    plan: list[tuple[str, object]] = []  # (label, Path of a run folder | Scenario)
-    for spec in specs:
-        p = Path(spec)
-        if p.is_dir() and (p / "log.npz").is_file():
-            plan.append((p.name, p))
-            continue
-        for var in parsed:
-            scenario = load_scenario(spec, [*overrides, *var, "output.meshcat=false"])
-            plan.append((run_label(scenario.name, var), scenario))
+    plan = plan_compare(specs, overrides=overrides, variants=variants)
+    outputs.check_writable(out)
     runs: list[Run] = []
     labels: list[str] = []
     files: dict[str, list[Path]] = {}
-    out.mkdir(parents=True, exist_ok=True)
-    for label, item in plan:
+    inputs = [item for _, item in plan if isinstance(item, Path)]
+    run_dirs: list[Path] = []
+    slugs = _unique_slugs([label for label, _ in plan])
+    for (label, item), slug in zip(plan, slugs, strict=True):
         if isinstance(item, Path):
             r = load_run(item)
         else:
@@ -363,13 +428,16 @@ def compare(
 
             r = simulate(item, progress=progress)
             if write_runs:
-                from lipwalk_drake.outputs import write_run
-
-                written = write_run(r, out / "runs" / _slug(label), figures=False)
+                written = outputs.write_run(r, out / "runs" / slug, figures=False)
                 files.setdefault("runs", []).extend(written.values())
+                run_dirs.append(out / "runs" / slug)
         runs.append(r)
         labels.append(label)
     rows = comparison_rows(runs, labels)
+    out.mkdir(parents=True, exist_ok=True)
     files["table"] = list(write_table(rows, out).values())
     files["figures"] = plots.write_comparison_figures(runs, labels, out / "figures")
+    known = {"comparison.md": None, "comparison.csv": None, "figures": outputs.figure_files}
+    outputs.remove_stale(out, known, [*files["table"], *files["figures"]])
+    outputs.remove_stale_runs(out / "runs", run_dirs, keep=inputs)
     return CompareResult(runs=runs, labels=labels, rows=rows, files=files)
