@@ -17,6 +17,7 @@ REPO = Path(__file__).resolve().parent.parent
 sys.path.insert(0, str(REPO))
 
 from lipwalk_drake import metrics, model  # noqa: E402
+from lipwalk_drake.analysis.compare import METRIC_NAMES  # noqa: E402
 from lipwalk_drake.scenario import load_scenario  # noqa: E402
 from lipwalk_drake.simulate import run  # noqa: E402
 
@@ -36,12 +37,32 @@ CASES = [
 ]
 
 
+def header() -> str:
+    """The table's header row, in the metric names every table uses (METRIC_NAMES)."""
+
+    def name(key: str, unit: str | None = None) -> str:
+        text, own = METRIC_NAMES[key]
+        unit = own if unit is None else unit
+        return (f"{text} [{unit}]" if unit else text).replace("|", "\\|")
+
+    cells = [
+        "case",
+        "fell",
+        name("steps"),
+        name("speed"),
+        name("energy_mean"),
+        name("energy_error"),
+        name("peak_ratio"),
+        name("max_slip", "mm"),
+        name("peak_torque"),
+        "wall [s]",
+    ]
+    return "| " + " | ".join(cells) + " |"
+
+
 def main() -> int:
-    print(
-        "| case | fell | steps | speed [m/s] | E last 3 s (error) [J/kg] | peak \\|Fx\\|/Fz "
-        "| max slip [mm] | peak \\|τ\\| [N·m] | wall [s] |"
-    )
-    print("|---|---|---|---|---|---|---|---|---|")
+    print(header())
+    print("|" + "---|" * header().count(" | ") + "---|")
     for label, name, overrides in CASES:
         s = load_scenario(name, [*overrides, "output.meshcat=false"])
         r = run(s, progress=False)
@@ -49,7 +70,7 @@ def main() -> int:
         fell = f"at {r.fall_time:.3f} s ({r.fall_cause})" if r.fell else "no"
         print(
             f"| {label} | {fell} | {j['steps']} | {j['speed']:.2f} | {j['energy_mean']:.3f} "
-            f"({j['energy_error']:+.3f}) | {j['peak_ratio']:.3f} | {1000 * j['max_slip']:.1f} "
+            f"| {j['energy_error']:+.3f} | {j['peak_ratio']:.3f} | {1000 * j['max_slip']:.1f} "
             f"| {j['peak_torque']:.0f} | {r.wall_time:.1f} |",
             flush=True,
         )

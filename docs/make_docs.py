@@ -1,4 +1,4 @@
-"""Regenerate the small images the README shows: ``python docs/make_docs.py``.
+"""Regenerate the README's images and the generated docs: ``python docs/make_docs.py``.
 
 Runs ``diagrams/paper_edes05.yaml`` (the paper's E_des = 0.5 J/kg experiment, 8 s, no Meshcat)
 and writes into ``docs/``:
@@ -130,19 +130,24 @@ def meshcat_still(path: Path, t_still: float) -> bool:
     return True
 
 
-BEGIN = "<!-- scenario-fields:begin -->"
-END = "<!-- scenario-fields:end -->"
+FIELDS_HEAD = """# Scenario fields
+
+Every field of a scenario, its type, default and the reason for the value, generated from the
+comments in `lipwalk_drake/scenario.py` and `lipwalk_drake/control_config.py` by
+`python docs/make_docs.py` (`tests/test_docs.py` fails when this file is stale). A value in
+brackets in a reason is the paper's. `lipwalk show-config [SCENARIO] [--set ...]` prints a
+scenario with every field resolved.
+
+"""
 
 
-def splice_fields(readme: str, table: str) -> str:
-    """``readme`` with the text between the scenario-fields markers replaced by ``table``."""
-    head, _, tail = readme.partition(BEGIN)
-    _, _, tail = tail.partition(END)
-    return f"{head}{BEGIN}\n{table.strip()}\n{END}{tail}"
+def scenario_fields_doc() -> str:
+    """The text of ``docs/scenario_fields.md``: a heading, then :func:`scenario_fields_table`."""
+    return FIELDS_HEAD + scenario_fields_table()
 
 
 def main(argv: list[str] | None = None) -> int:
-    """Write the README's images into ``--out`` (default docs/)."""
+    """Write the README's images and the generated docs into ``--out`` (default docs/)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -178,10 +183,7 @@ def main(argv: list[str] | None = None) -> int:
             plots.to_png(plots.snapshot_figure(result, t_still), dpi=80),
         )
     written, message = write_diagram(scenario, args.out)
-    table = scenario_fields_table()
-    write_atomic(args.out / "scenario_fields.md", table.encode())
-    readme = DOCS.parent / "README.md"
-    write_atomic(readme, splice_fields(readme.read_text(), table).encode())
+    write_atomic(args.out / "scenario_fields.md", scenario_fields_doc().encode())
     files = ["orbit_energy.png", "replay_still.png", "scenario_fields.md"]
     for path in [*(args.out / f for f in files), *written.values()]:
         print(f"  {path}")
