@@ -85,6 +85,12 @@ def _version() -> str:
     return f"lipwalk {ours} (drake {drake}, Python {sys.version.split()[0]})"
 
 
+def _program() -> str:
+    """How the user called lipwalk (``.venv/bin/lipwalk`` under ``make run``), for hints."""
+    called = Path(sys.argv[0]) if sys.argv and sys.argv[0] else Path("lipwalk")
+    return str(called) if called.name == "lipwalk" and called.parent != Path(".") else "lipwalk"
+
+
 def _non_negative_int(text: str) -> int:
     try:
         value = int(text)
@@ -332,7 +338,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         print(f"  {kind}: {path}")
     if "replay" in written:
         print(
-            f"open the replay: lipwalk replay {out}  (or open {written['replay']} in any "
+            f"open the replay: {_program()} replay {out}  (or open {written['replay']} in any "
             "browser; it works offline)"
         )
     if result.fell:
