@@ -121,3 +121,24 @@ def test_lipwalk_live_serves_until_ctrl_c():
         out, err = proc.communicate(timeout=60)
     assert proc.returncode == 0, err
     assert "stopped at t =" in out and "Traceback" not in err
+
+
+@pytest.mark.slow
+def test_a_fall_stops_the_walk_until_reset():
+    from pydrake.geometry import Meshcat
+
+    from lipwalk_drake import live
+
+    meshcat = Meshcat()
+    # 1500 N for 0.1 s: 15 times the paper's push, far past what a step can recover
+    s = live.start_live(
+        "paper_edes05", ["pushes=[]"], meshcat=meshcat, realtime_rate=0.0, push_force=1500.0
+    )
+    assert s.advance_to(1.0)
+    _click(meshcat, live.PUSH_FORWARD)
+    assert not s.advance_to(3.0)
+    t_fall, cause = s.fell
+    assert 1.0 < t_fall < 3.0 and cause in ("torso_pitch", "hip_too_low")
+    assert not s.advance_to(3.0) and s.time == t_fall  # stays fallen
+    s.reset()
+    assert s.fell is None and s.advance_to(0.2)
