@@ -1,4 +1,10 @@
-"""Horizontal pushes on the torso COM as ExternallyAppliedSpatialForce."""
+"""Horizontal pushes on the torso COM as ExternallyAppliedSpatialForce.
+
+The scenario's pushes are a schedule held as a numeric parameter (a sweep gives a saved state
+other pushes with ``set_pushes``); with ``runtime_input=True`` the source also adds
+whatever force its ``runtime_push_W`` input carries (e.g. the push buttons of
+:class:`lipwalk_drake.live.LiveControls`).
+"""
 
 from __future__ import annotations
 
@@ -25,13 +31,20 @@ class TorsoPushSource(LeafSystem):
     the constructor's), so one diagram serves runs that differ only in their pushes
     (:meth:`set_pushes`; a sweep continues a saved state with another push).
 
+    Input port (only with ``runtime_input=True``):
+        runtime_push_W (2): a further world-frame force [fx, fz] [N] added to the scheduled
+            pushes while it is non-zero (unconnected: nothing added).
+
     Output ports:
         spatial_forces: list of ExternallyAppliedSpatialForce for the plant's
             ``applied_spatial_force`` input.
-        push_force_W: [fx, fz] [N] currently applied (for logs and plots).
+        push_force_W: [fx, fz] [N] currently applied (for logs and plots), the runtime push
+            included.
     """
 
-    def __init__(self, plant: MultibodyPlant, pushes: Sequence) -> None:
+    def __init__(
+        self, plant: MultibodyPlant, pushes: Sequence, *, runtime_input: bool = False
+    ) -> None:
         super().__init__()
         self._pushes = [
             (float(p.start), float(p.start + p.duration), float(p.force_x), float(p.force_z))
@@ -41,17 +54,19 @@ class TorsoPushSource(LeafSystem):
             BasicVector(np.array(self._pushes, dtype=float).reshape(-1))
         )
         self._body_index = plant.GetBodyByName(TORSO_BODY).index()
+        self._runtime = None
+        prerequisites = {self.time_ticket(), self.all_parameters_ticket()}
+        if runtime_input:
+            self._runtime = self.DeclareVectorInputPort("runtime_push_W", 2)
+            prerequisites.add(self.all_input_ports_ticket())
         self.DeclareAbstractOutputPort(
             "spatial_forces",
             lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
             self._calc_spatial,
-            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()},
+            prerequisites_of_calc=prerequisites,
         )
         self.DeclareVectorOutputPort(
-            "push_force_W",
-            2,
-            self._calc_vector,
-            prerequisites_of_calc={self.time_ticket(), self.all_parameters_ticket()},
+            "push_force_W", 2, self._calc_vector, prerequisites_of_calc=prerequisites
         )
 
     def force_at(self, t: float, pushes=None) -> tuple[float, float]:
@@ -87,8 +102,17 @@ class TorsoPushSource(LeafSystem):
         p = context.get_numeric_parameter(self._param).value().tolist()
         return [p[i : i + 4] for i in range(0, len(p), 4)]
 
-    def _calc_spatial(self, context: Context, output: AbstractValue) -> None:
+    def _force(self, context: Context) -> tuple[float, float]:
+        """The context's scheduled pushes at its time, plus the runtime input if there is one."""
         fx, fz = self.force_at(context.get_time(), self._pushes_of(context))
+        if self._runtime is not None and self._runtime.HasValue(context):
+            extra = self._runtime.Eval(context)
+            fx += float(extra[0])
+            fz += float(extra[1])
+        return fx, fz
+
+    def _calc_spatial(self, context: Context, output: AbstractValue) -> None:
+        fx, fz = self._force(context)
         if fx == 0.0 and fz == 0.0:
             output.set_value([])  # no push now: nothing to apply (the common, cheap case)
             return
@@ -99,4 +123,4 @@ class TorsoPushSource(LeafSystem):
         output.set_value([push])
 
     def _calc_vector(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self.force_at(context.get_time(), self._pushes_of(context)))
+        output.SetFromVector(self._force(context))
