@@ -1,8 +1,9 @@
 """The package's layering, read from its own imports (module- and function-level, via ``ast``).
 
-Every module of ``lipwalk_drake`` has a floor (:data:`FLOORS`, the README's "Layout" table); a
-module may import only from its own floor or below, the imports form no cycle, and floor 0 (plain
-numpy: the paper's closed forms, log metrics, small utilities) imports no Drake.
+Every module of ``lipwalk_drake`` has a floor (:data:`FLOORS`, the "Layout" table of
+docs/model.md); a module may import only from its own floor or below, the imports form no
+cycle, and floor 0 (plain numpy: the paper's closed forms, log metrics, small utilities)
+imports no Drake.
 
 A new module needs a line in :data:`FLOORS` (or sits in a package listed there): the test names
 it and says where to add it.
@@ -46,6 +47,7 @@ FLOORS: dict[str, int] = {
     # floor 5: what is done with runs
     "lipwalk_drake.plots": 5,
     "lipwalk_drake.outputs": 5,
+    "lipwalk_drake.live": 5,  # lipwalk live: the walk in real time in Meshcat
     "lipwalk_drake.analysis.*": 5,
     # floor 6: the command line
     "lipwalk_drake.cli": 6,
@@ -126,7 +128,7 @@ def test_every_module_has_a_floor():
     unknown = [m for m in package_modules() if floor_of(m) is None]
     assert not unknown, (
         f"modules without a floor: {unknown}; add each to FLOORS in tests/test_layering.py "
-        "(and to the README's Layout table) with the floor it belongs to"
+        "(and to docs/model.md's Layout table) with the floor it belongs to"
     )
 
 
@@ -144,6 +146,26 @@ def test_no_module_imports_from_a_floor_above_its_own():
             if f is not None and fd is not None and fd > f:
                 upward.append(f"{mod} (floor {f}) imports {dep} (floor {fd}) at line {line}")
     assert not upward, "upward imports:\n" + "\n".join(dict.fromkeys(upward))
+
+
+def test_the_layout_table_names_every_module():
+    """docs/model.md's Layout table names each module (``sweep/`` for the sweep package)."""
+    text = (ROOT.parent / "docs" / "model.md").read_text()
+    table = text[text.index("## Layout") :]
+    missing = []
+    for mod in package_modules():
+        parts = mod.split(".")[1:]
+        if not parts or parts[0] == "systems":
+            continue  # the package's __init__; systems/ is one row
+        if parts[:2] == ["analysis", "sweep"]:
+            name = "analysis/sweep/"
+        elif parts == ["analysis"]:
+            continue
+        else:
+            name = "/".join(parts) + ".py"
+        if f"`{name}`" not in table and f"`{name.rsplit('/', 1)[-1]}`" not in table:
+            missing.append(name)
+    assert not missing, f"add to the Layout table of docs/model.md: {missing}"
 
 
 def _cycles(edges: dict[str, set[str]]) -> list[list[str]]:
