@@ -70,10 +70,10 @@ def e_des_range(scenario: Scenario) -> tuple[float, float]:
 
     Until issue 14 item 4 makes one E_max, the smaller of the two in use: the bound scenario
     validation enforces (the hip LIP: X = trigger_ratio mu H, y0 = H) and the one plotted for
-    the planner's LIP point (:func:`lipwalk_drake.analysis.compare.e_max_of`).
+    the planner's LIP point (:func:`lipwalk_drake.analysis.measures.e_max_of`).
     """
     from lipwalk_drake import lip
-    from lipwalk_drake.analysis.compare import e_max_of
+    from lipwalk_drake.analysis.measures import e_max_of
 
     pl = scenario.planner
     x_hip = lip.step_trigger(scenario.contact.mu, pl.height, pl.trigger_ratio)
@@ -280,10 +280,12 @@ class LiveSession:
         instead). Meshcat is polled every ``chunk`` s of simulated time.
         """
         say = echo if echo is not None else print
-        for name in BUTTONS:
-            self.clicked(name)  # clicks before the run do not count
-        self.simulator.ResetStatistics()
         try:
+            # Inside the try: GetButtonClicks waits on Meshcat's server thread (e.g. while it
+            # serves the page), and a Ctrl-C that lands then is a stop like any other.
+            for name in BUTTONS:
+                self.clicked(name)  # clicks before the run do not count
+            self.simulator.ResetStatistics()
             while duration is None or self.time < duration - 1e-9:
                 if self.clicked(STOP):
                     say(f"stopped at t = {self.time:.2f} s")
@@ -440,6 +442,10 @@ def live(
         f"  {RESET!r} (R) restarts, {CAMERA!r} (C), {STOP!r} or Ctrl-C ends"
         + ("" if duration is None else f"; ends by itself at t = {duration:g} s")
     )
-    if hasattr(sys.stdout, "flush"):
-        sys.stdout.flush()
+    try:
+        if hasattr(sys.stdout, "flush"):
+            sys.stdout.flush()
+    except KeyboardInterrupt:  # Ctrl-C as soon as the URL is shown: a stop before the walk
+        say(f"stopped at t = {session.time:.2f} s")
+        return session
     return session.run(duration, echo=say)
