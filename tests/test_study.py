@@ -36,7 +36,7 @@ def _row(**kw):
         max_slip="0.005",
         peak_friction_ratio="0.35",
         mu="0.4",
-        energy_error="0.02",
+        planner_energy_error="0.02",
         e_target="0.5",
         wall_time="5.0",
     )
@@ -52,7 +52,11 @@ def test_markdown_table_rows_line_up():
     rows = [
         _row(),
         _row(
-            mode="paper", fell="1", fall_time="0.12", fall_cause="torso_pitch", energy_error="nan"
+            mode="paper",
+            fell="1",
+            fall_time="0.12",
+            fall_cause="torso_pitch",
+            planner_energy_error="nan",
         ),
     ]
     md = study.markdown(rows)
@@ -119,3 +123,26 @@ def test_cli_rejects_a_bad_level(capsys, tmp_path):
     args = p.parse_args(["study", "--approx", "tamsi", "--out", str(tmp_path), "--workers", "0"])
     assert args.func(args) == 2
     assert "discrete_contact_approximation" in capsys.readouterr().err
+
+
+def test_bad_input_creates_no_output_folder(capsys, tmp_path):
+    import argparse
+
+    p = argparse.ArgumentParser()
+    study.add_subparser(p.add_subparsers())
+    out = tmp_path / "out" / "study"
+    args = p.parse_args(["study", "--set", "planner.e_dez=1", "--out", str(out), "--workers", "0"])
+    assert args.func(args) == 2
+    assert "planner.e_des" in capsys.readouterr().err  # the nearest field is named
+    assert not (tmp_path / "out").exists()
+
+
+def test_markdown_names_the_planner_energy_error_and_reads_old_tables(tmp_path):
+    rows = [_row()]
+    assert "planner_energy_error" in study.STUDY_COLUMNS
+    assert "energy_error" not in study.STUDY_COLUMNS
+    md = study.markdown(rows)
+    assert "median planner energy error [J/kg]" in md and "| 0.020 (0.5) |" in md
+    # a study.csv of before the rename still resumes, its values under the new name
+    old = {k if k != "planner_energy_error" else "energy_error": v for k, v in _row().items()}
+    assert study._renamed(old)["planner_energy_error"] == "0.02"

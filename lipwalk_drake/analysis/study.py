@@ -3,16 +3,17 @@
 Runs both paper scenarios (by default) over contact model (point, hydroelastic) x discrete
 contact approximation (sap, similar, lagged) x plant time step (0.5, 1, 2 ms) x controller mode
 (paper, completed), and tabulates per run: fell (time and cause), steps, the largest stance-foot
-slip [m], the peak stance friction ratio |Fx|/Fz (touchdown transients excluded), the steady
+slip [m], the peak stance friction ratio |Fx|/Fz (touchdown transients excluded), the planner
 energy error [J/kg] and the wall time of the simulation [s].
 
-The steady energy error is the RMS, over the complete stances that start at least ``settle``
-seconds after the last push ends (after t = settle without pushes), of the per-stance mean of
-the planner's orbit energy minus the energy the planner tracks, max(E_des, e_floor); NaN when
-the run has no such stance (e.g. it fell first).
+The planner energy error (column ``planner_energy_error``; not the judge's step energy error,
+which compares the hip's energy with E_des: docs/metrics.md) is the RMS, over the complete
+stances that start at least ``settle`` seconds after the last push ends (after t = settle
+without pushes), of the per-stance mean of the planner's orbit energy minus the energy the
+planner tracks, max(E_des, e_floor); NaN when the run has no such stance (e.g. it fell first).
 
 Results go to ``study.csv`` (resumable like a sweep: runs already in it are skipped) and
-``study.md``: a summary per factor level and the full table, ready for the README. Wall times
+``study.md``: a summary per factor level and the full table, ready for docs/results.md. Wall times
 are measured with the runs sharing the machine's cores (``--workers``), so they compare runs of
 one study, not machines.
 """
@@ -62,7 +63,7 @@ STUDY_COLUMNS = FACTOR_KEYS + (
     "max_slip",
     "peak_friction_ratio",
     "mu",
-    "energy_error",
+    "planner_energy_error",
     "e_target",
     "wall_time",
 )
@@ -101,7 +102,7 @@ def study_task(task: dict) -> dict:
         "max_slip": m["max_slip"],
         "peak_friction_ratio": m["peak_friction_ratio"],
         "mu": float(scenario.contact.mu),
-        "energy_error": steady_energy_error(r.arrays, target, t_from),
+        "planner_energy_error": steady_energy_error(r.arrays, target, t_from),
         "e_target": float(target),
         "wall_time": float(r.wall_time),
     }
@@ -123,17 +124,20 @@ def run_study(
     ``<out>/study.csv``; write ``study.csv`` and ``study.md``; return the rows in grid order.
 
     Raises:
-        ScenarioError: a combination is not a valid scenario (checked before anything runs).
+        ScenarioError: a combination is not a valid scenario (checked before anything runs or
+            is created).
+        OutputError: ``out`` cannot be written (checked without creating it).
     """
+    from lipwalk_drake.outputs import check_writable
     from lipwalk_drake.scenario import dump_scenario, load_scenario, validate
 
     out = Path(out)
-    out.mkdir(parents=True, exist_ok=True)
+    check_writable(out)
     levels = {k: list((factors or {}).get(k) or DEFAULT_FACTORS[k]) for k in FACTOR_KEYS}
     levels["time_step"] = [f"{float(v):.10g}" for v in levels["time_step"]]
     combos = [dict(zip(FACTOR_KEYS, c)) for c in itertools.product(*levels.values())]
     table = out / "study.csv"
-    existing = read_table(table)
+    existing = [_renamed(r) for r in read_table(table)]
     done = {row_key(r, FACTOR_KEYS) for r in existing}
     order = {row_key(c, FACTOR_KEYS): i for i, c in enumerate(combos)}
     tasks, todo = [], []
@@ -148,6 +152,7 @@ def run_study(
         validate(s)
         tasks.append({"yaml": dump_scenario(s), "settle": settle})
         todo.append({**c, "duration": s.duration})
+    out.mkdir(parents=True, exist_ok=True)  # every input is valid
     bar = Progress(len(tasks), "runs", enabled=progress, label="study")
     new: list[dict] = []
 
@@ -165,6 +170,14 @@ def run_study(
     rows = read_table(table)
     (out / "study.md").write_text(markdown(rows))
     return rows
+
+
+def _renamed(row: dict[str, str]) -> dict[str, str]:
+    """A row of a study.csv written before the column was named ``planner_energy_error``."""
+    if "planner_energy_error" not in row and "energy_error" in row:
+        row = dict(row)
+        row["planner_energy_error"] = row.pop("energy_error")
+    return row
 
 
 def _num(text: str) -> float:
@@ -187,10 +200,10 @@ def markdown(rows: Sequence[dict[str, str]]) -> str:
     """The study as Markdown: a summary per factor level, then one row per run."""
     lines = [
         "Summary per factor level (medians over the runs with that level; slip, friction "
-        "ratio and energy error over all runs, fallen ones up to the fall):",
+        "ratio and planner energy error over all runs, fallen ones up to the fall):",
         "",
         "| factor | level | falls / runs | median max slip [mm] | median peak \\|Fx\\|/Fz "
-        "| median energy error [J/kg] | median wall time [s] |",
+        "| median planner energy error [J/kg] | median wall time [s] |",
         "|---|---|---|---|---|---|---|",
     ]
     for k in FACTOR_KEYS:
@@ -201,13 +214,14 @@ def markdown(rows: Sequence[dict[str, str]]) -> str:
                 f"| {k} | {level} | {falls} / {len(sel)} "
                 f"| {_cell(1e3 * _median([_num(r['max_slip']) for r in sel]), '{:.1f}')} "
                 f"| {_cell(_median([_num(r['peak_friction_ratio']) for r in sel]), '{:.3f}')} "
-                f"| {_cell(_median([_num(r['energy_error']) for r in sel]), '{:.3f}')} "
+                f"| {_cell(_median([_num(r['planner_energy_error']) for r in sel]), '{:.3f}')} "
                 f"| {_cell(_median([_num(r['wall_time']) for r in sel]), '{:.1f}')} |"
             )
     lines += [
         "",
         "| scenario | contact | approximation | time step [ms] | controller | fell | steps "
-        "| max slip [mm] | peak \\|Fx\\|/Fz (mu) | energy error [J/kg] (target) | wall time [s] |",
+        "| max slip [mm] | peak \\|Fx\\|/Fz (mu) | planner energy error [J/kg] (target) "
+        "| wall time [s] |",
         "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
@@ -217,7 +231,7 @@ def markdown(rows: Sequence[dict[str, str]]) -> str:
             f"| {1e3 * _num(r['time_step']):g} | {r['mode']} | {fell} | {r['steps']} "
             f"| {_cell(1e3 * _num(r['max_slip']), '{:.1f}')} "
             f"| {_cell(_num(r['peak_friction_ratio']), '{:.3f}')} ({_num(r['mu']):g}) "
-            f"| {_cell(_num(r['energy_error']), '{:.3f}')} ({_num(r['e_target']):g}) "
+            f"| {_cell(_num(r['planner_energy_error']), '{:.3f}')} ({_num(r['e_target']):g}) "
             f"| {_cell(_num(r['wall_time']), '{:.1f}')} |"
         )
     return "\n".join(lines) + "\n"
@@ -253,7 +267,7 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         "--settle",
         type=float,
         default=1.5,
-        help="energy error counted from this long after the last push [s]",
+        help="planner energy error counted from this long after the last push [s]",
     )
     p.add_argument(
         "--out",
@@ -267,7 +281,8 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
 
 
 def main(args: argparse.Namespace) -> int:
-    """``lipwalk study``: 0 done, 2 bad input."""
+    """``lipwalk study``: 0 done, 2 bad input (nothing created)."""
+    from lipwalk_drake.outputs import OutputError
     from lipwalk_drake.scenario import ScenarioError
 
     factors = {
@@ -288,7 +303,7 @@ def main(args: argparse.Namespace) -> int:
             scheduler=args.scheduler,
             progress=not args.quiet,
         )
-    except (ValueError, ScenarioError) as err:
+    except (ValueError, ScenarioError, OutputError) as err:
         print(f"lipwalk study: {err}", file=sys.stderr)
         return 2
     falls = sum(1 for r in rows if r["fell"] == "1")
