@@ -60,8 +60,8 @@ class _HelpFormatter(argparse.HelpFormatter):
         text = action.help or ""
         if "default" in text or action.default is argparse.SUPPRESS:
             return text
-        if not action.option_strings and action.nargs not in ("?", "*"):
-            return text  # a required positional has no default
+        if action.required or (not action.option_strings and action.nargs not in ("?", "*")):
+            return text  # a required option or positional has no default
         if isinstance(action, (argparse._StoreTrueAction, argparse._VersionAction)):
             return text if isinstance(action, argparse._VersionAction) else f"{text} (default: off)"
         if isinstance(action, argparse._HelpAction):
@@ -300,7 +300,7 @@ def _parser() -> argparse.ArgumentParser:
     from lipwalk_drake.analysis import limit_cycle, study, suite, sweep
 
     for module in (sweep, suite, limit_cycle, study):
-        module.add_subparser(sub)
+        module.add_subparser(sub).formatter_class = fmt  # plain help, every default shown
     return p
 
 

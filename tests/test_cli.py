@@ -169,6 +169,7 @@ def _help(*args) -> str:
 
 
 OUR_COMMANDS = ("run", "compare", "diagram", "show-config", "replay", "live")
+ANALYSIS_COMMANDS = ("sweep", "suite", "limit-cycle", "study")
 
 
 def _option_help(text: str, option: str) -> str:
@@ -190,7 +191,7 @@ def test_top_level_help_is_plain_text_not_a_docstring():
     assert "exit status" in text
 
 
-@pytest.mark.parametrize("command", OUR_COMMANDS)
+@pytest.mark.parametrize("command", OUR_COMMANDS + ANALYSIS_COMMANDS)
 def test_every_option_shows_its_default_and_no_rst(command):
     from lipwalk_drake.cli import _parser
 
@@ -200,6 +201,9 @@ def test_every_option_shows_its_default_and_no_rst(command):
     for action in sub._actions:
         if action.dest == "help" or not action.option_strings:
             continue
+        if action.required:  # e.g. suite --seed: says so instead
+            assert "required" in _option_help(text, action.option_strings[-1]), action
+            continue
         # the rendered help of this option says its default
         assert "default" in _option_help(text, action.option_strings[-1]), (command, action)
 
@@ -208,6 +212,38 @@ def test_numeric_options_name_their_unit():
     text = _help("live")
     for option, unit in (("--duration", "[s]"), ("--push-force", "[N]"), ("--rate", "[-]")):
         assert unit in _option_help(text, option), option
+
+
+@pytest.mark.parametrize(
+    ("command", "units"),
+    [
+        (
+            "sweep",
+            {"--after": "[s]", "--post": "[s]", "--tol": "[J/kg]", "--ref-span": "[s]"},
+        ),
+        ("limit-cycle", {"--hip-speed": "[m/s]", "--duration": "[s]", "--tol": "[J/kg]"}),
+        ("study", {"--time-step": "[s]", "--duration": "[s]", "--settle": "[s]"}),
+    ],
+)
+def test_analysis_options_name_their_unit_and_default(command, units):
+    text = _help(command)
+    for option, unit in units.items():
+        block = _option_help(text, option)
+        assert unit in block and "default" in block, (option, block)
+
+
+def test_sweep_help_gives_the_grid_axes_units_ranges_and_the_default_cell():
+    text = " ".join(_help("sweep").split())
+    for axis, unit in (
+        ("magnitude", "[N]"),
+        ("phase", "[0, 1)"),
+        ("direction", "[deg]"),
+        ("duration", "[s]"),
+        ("mu", "contact.mu"),
+        ("e_des", "[J/kg]"),
+    ):
+        assert f"{axis} " in text and unit in text, axis
+    assert "With no --grid: one cell, a 100 N forward push at phase 0.5" in text
 
 
 def test_version_is_the_package_metadata():

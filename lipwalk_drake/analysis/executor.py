@@ -111,13 +111,21 @@ def add_executor_arguments(p: argparse.ArgumentParser) -> None:
         "--workers",
         type=int,
         default=None,
-        help="local worker processes (default: CPU count; 0: in this process)",
+        help="local worker processes (default: the CPU count; 0: in this process)",
     )
     p.add_argument(
         "--scheduler",
         default=None,
         metavar="tcp://HOST:PORT",
-        help="run on this Dask distributed scheduler instead of local processes",
+        help="run on this Dask distributed scheduler instead of local processes "
+        "(default: none, local processes; needs the [dask] extra)",
     )
-    add_override_argument(p)
-    p.add_argument("--quiet", action="store_true", help="no progress display")
+    add_override_argument(
+        p,
+        "override a scenario field, e.g. --set planner.e_des=0.3 (repeatable; default: none)",
+    )
+    p.add_argument(
+        "--quiet",
+        action="store_true",
+        help="no progress display (default: off, a bar on a terminal, else a line every 5 s)",
+    )

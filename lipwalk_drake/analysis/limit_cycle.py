@@ -444,9 +444,13 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "limit-cycle",
         help="Poincare map at mid-stance from several initial conditions",
-        description=__doc__.splitlines()[0],
+        description="Limit-cycle analysis: walk SCENARIO (its pushes removed) from several "
+        "initial hip speeds and record the step-to-step (Poincare) map at mid-stance, the LIP "
+        "point over the stance foot: the fixed point (energy, step length, period), the steps "
+        "each walk takes to converge, and the return map's eigenvalue against the LIP's "
+        "prediction. Writes limit_cycle.md, .json and .png into --out.",
     )
-    p.add_argument("scenario", help="scenario YAML or a name in diagrams/")
+    p.add_argument("scenario", help="scenario YAML file, or a bare name looked up in diagrams/")
     p.add_argument(
         "--hip-speed",
         default="0,0.2,0.4,0.6",
@@ -458,7 +462,14 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         default=None,
         help="simulated time per walk [s] (default: the scenario's)",
     )
-    p.add_argument("--tol", type=float, default=0.05, help="energy convergence tolerance [J/kg]")
+    p.add_argument(
+        "--tol",
+        type=float,
+        default=0.05,
+        help="a walk has converged once its mid-stance energy stays within this of the fixed "
+        "point's (and the step length within 0.02 m, the period within 0.03 s) [J/kg] "
+        "(default 0.05)",
+    )
     p.add_argument(
         "--out", type=Path, default=None, help="output folder (default out/limit_cycle_<scenario>)"
     )

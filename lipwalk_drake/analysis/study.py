@@ -246,17 +246,38 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "study",
         help="contact model x approximation x time step x controller comparison",
-        description=__doc__.splitlines()[0],
+        description="Comparison study: walk each scenario over contact model x discrete "
+        "contact approximation x plant time step x controller mode (every combination of the "
+        "levels below) and write study.csv (resumed: combinations already there are not run "
+        "again) and study.md (a summary per factor level, then one row per run: fall, steps, "
+        "max slip, peak |Fx|/Fz, planner energy error, wall time).",
     )
     p.add_argument(
         "--scenarios",
         default=None,
         help="comma-separated scenarios (default paper_edes05,paper_edes0)",
     )
-    p.add_argument("--contact", default=None, help="default point,hydroelastic")
-    p.add_argument("--approx", default=None, help="default sap,similar,lagged")
-    p.add_argument("--time-step", default=None, help="[s], default 0.0005,0.001,0.002")
-    p.add_argument("--mode", default=None, help="controller modes, default paper,completed")
+    p.add_argument(
+        "--contact",
+        default=None,
+        help="plant.contact_model levels, comma-separated (default point,hydroelastic)",
+    )
+    p.add_argument(
+        "--approx",
+        default=None,
+        help="plant.discrete_contact_approximation levels, comma-separated "
+        "(default sap,similar,lagged)",
+    )
+    p.add_argument(
+        "--time-step",
+        default=None,
+        help="plant.time_step levels [s], comma-separated (default 0.0005,0.001,0.002)",
+    )
+    p.add_argument(
+        "--mode",
+        default=None,
+        help="controller.mode levels, comma-separated (default paper,completed)",
+    )
     p.add_argument(
         "--duration",
         type=float,
@@ -267,7 +288,8 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         "--settle",
         type=float,
         default=1.5,
-        help="planner energy error counted from this long after the last push [s]",
+        help="the planner energy error counts the stances that start this long after the "
+        "last push ends [s] (default 1.5)",
     )
     p.add_argument(
         "--out",

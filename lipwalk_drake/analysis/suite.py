@@ -470,7 +470,9 @@ def add_subparser(subparsers):
         "S and i only), runs them and judges each by metrics.judge_walk; prints a Markdown "
         "table, the pass rate and the margins. Cases already in --out are not run again.",
     )
-    p.add_argument("--seed", type=int, required=True, help="the suite's seed (required)")
+    p.add_argument(
+        "--seed", type=int, required=True, help="the suite's seed (required: no default)"
+    )
     p.add_argument("--n", type=int, default=100, help="number of cases (default 100)")
     p.add_argument("--start", type=int, default=0, help="first case index (default 0)")
     p.add_argument("--base", default="paper_edes05", help="base scenario (default paper_edes05)")

@@ -12,7 +12,30 @@ from lipwalk_drake.analysis.sweep.plots import plot_sweep
 from lipwalk_drake.analysis.sweep.run import run_sweep
 from lipwalk_drake.analysis.sweep.tasks import EARLY_STOP_STEPS
 
-__all__ = ["add_subparser", "main"]
+__all__ = ["DESCRIPTION", "add_subparser", "main"]
+
+#: ``lipwalk sweep --help``'s description (plain text; kept as written, lines < 80 characters).
+DESCRIPTION = """\
+Push-recovery map: SCENARIO is walked once per cell of the grid, each cell one push
+(its own pushes replaced), and one CSV row per cell says whether it survived (or its
+fall cause), the peak |Fx|/Fz and slip after the push and the steps it took to recover;
+heat maps beside the CSV. Each push starts in the first step that starts at or after
+--after, at the cell's phase of that step.
+
+grid axes (--grid NAME=V1,V2,... or NAME=START:STOP:N, N values, ends included):
+  magnitude  push force [N], >= 0                        without it: 100
+  phase      onset in the step [-], in [0, 1): 0 at its touchdown, 1 at the next
+                                                         without it: 0.5
+  direction  forward, backward, up, down, or an angle from +x towards +z [deg]
+                                                         without it: forward
+  duration   push length [s], >= 0                       without it: the scenario's
+                                                         first push's, else 0.1
+  mu         contact.mu [-], validated as that field     without it: the scenario's
+  e_des      planner.e_des [J/kg], in [0, E_max (eq 12)] without it: the scenario's
+With no --grid: one cell, a 100 N forward push at phase 0.5.
+
+example: lipwalk sweep paper_edes05 --grid magnitude=0:200:11 --grid phase=0:0.95:20
+         --grid direction=forward,backward"""
 
 
 def add_subparser(subparsers) -> argparse.ArgumentParser:
@@ -20,16 +43,16 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
     p = subparsers.add_parser(
         "sweep",
         help="push-recovery map over push magnitude x onset phase x direction",
-        description="Push-recovery maps: lipwalk sweep SCENARIO --grid ..., magnitude x onset x "
-        "direction.",
+        description=DESCRIPTION,
     )
-    p.add_argument("scenario", help="scenario YAML or a name in diagrams/")
+    p.add_argument("scenario", help="scenario YAML file, or a bare name looked up in diagrams/")
     p.add_argument(
         "--grid",
         action="append",
         default=[],
         metavar="NAME=V1,V2|A:B:N",
-        help=f"a grid axis, one of {', '.join(GRID_KEYS)} (repeatable)",
+        help=f"a grid axis, one of {', '.join(GRID_KEYS)}, with its unit and range above "
+        "(repeatable; default: none, the one cell above)",
     )
     p.add_argument(
         "--out",
@@ -49,7 +72,13 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         default=3.0,
         help="simulated time after the push onset [s] (default 3)",
     )
-    p.add_argument("--tol", type=float, default=0.05, help="energy tolerance [J/kg]")
+    p.add_argument(
+        "--tol",
+        type=float,
+        default=0.05,
+        help="a step has recovered when its energy is within this of the planner's target "
+        "max(E_des, e_floor) [J/kg] (default 0.05)",
+    )
     p.add_argument(
         "--ref-span",
         type=float,
@@ -62,7 +91,11 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         help="simulate every cell --post seconds (default: a cell ends once "
         f"{EARLY_STOP_STEPS} stances after the push are inside every target, or it falls)",
     )
-    p.add_argument("--no-plot", action="store_true", help="skip the heat maps")
+    p.add_argument(
+        "--no-plot",
+        action="store_true",
+        help="skip the heat maps (default: off, PNG heat maps beside the CSV)",
+    )
     add_executor_arguments(p)
     p.set_defaults(func=main)
     return p
