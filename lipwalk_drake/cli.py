@@ -297,9 +297,9 @@ def _parser() -> argparse.ArgumentParser:
         "--push-duration", type=_positive_float, default=0.1, help="button push length [s]"
     )
 
-    from lipwalk_drake.analysis import limit_cycle, study, suite, sweep
+    from lipwalk_drake.analysis import basin_map, limit_cycle, study, suite, sweep
 
-    for module in (sweep, suite, limit_cycle, study):
+    for module in (sweep, suite, limit_cycle, study, basin_map):
         module.add_subparser(sub).formatter_class = fmt  # plain help, every default shown
     return p
 

@@ -1,0 +1,397 @@
+"""``lipwalk basin SCENARIO...``: the physical push basin, magnitude x onset phase x direction.
+
+For each scenario an unpushed reference is simulated (:func:`lipwalk_drake.simulate.run`,
+``pushes = []``); as in ``lipwalk sweep`` the pushed step is the first one starting at or after
+``after`` seconds and a phase p puts the onset at t_k + p (t_k+1 - t_k). The logged state at the
+onset is the pre-push state, the state the real controller would be in; the push's effect is
+simulated inside the optimization of :mod:`lipwalk_drake.analysis.basin`, which does not depend
+on the walking controller. Per (direction, phase) the magnitudes are tried in increasing order,
+each warm-started from the motion that recovered the previous one, then the largest recoverable
+magnitude is maximized (``kind = max`` rows: a lower bound on the basin's edge).
+
+Writes ``<out>/basin.csv`` (one row per cell; columns :data:`COLUMNS`) and
+``<out>/basin_<scenario>.png`` (recovered / not found per cell, the physical bound per phase and
+the LIP bound of ``lipwalk sweep`` for comparison). ``not_found`` is not a proof of
+infeasibility: an NLP solver proves nothing.
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import math
+import sys
+import time
+from collections.abc import Sequence
+from pathlib import Path
+
+import numpy as np
+
+from lipwalk_drake.analysis.basin import max_push, solve_recovery
+from lipwalk_drake.analysis.basin_guess import default_guesses, prepush_state, touchdowns
+from lipwalk_drake.analysis.basin_model import BasinLimits, Discretization, swing_rel_stance
+
+__all__ = [
+    "COLUMNS",
+    "add_subparser",
+    "limits_for",
+    "lip_bound",
+    "main",
+    "plot_map",
+    "read_rows",
+    "reference_arrays",
+    "run_map",
+]
+
+COLUMNS = (
+    "scenario", "e_target", "impacts", "direction", "phase", "onset", "kind", "magnitude",
+    "status", "e_end", "t_post", "t_step2", "t_step3", "step2", "step3", "friction_use",
+    "torque_use", "q_err", "landing_gap", "cone_excess", "drift", "guess", "mesh", "wall_time",
+)  # fmt: skip
+DIRECTIONS = {"forward": 1.0, "backward": -1.0}
+
+
+def limits_for(scenario, impacts: bool = True, margin: float = 0.15) -> BasinLimits:
+    """The scenario's friction, torque limit, fall criteria and COM height, and the terminal
+    energy bound: the planner's energy target (max(E_des, e_floor),
+    :func:`.measures.energy_target`) + ``margin`` [J/kg] (the walking target's tolerance)."""
+    from lipwalk_drake.analysis.measures import energy_target
+
+    return BasinLimits(
+        mu=float(scenario.contact.mu),
+        torque_limit=float(scenario.controller.torque_limit),
+        max_pitch=float(scenario.fall.max_pitch),
+        min_hip_height=float(scenario.fall.min_hip_height),
+        z0=float(scenario.planner.com_height),
+        e_max=energy_target(scenario) + margin,
+        impacts=impacts,
+    )
+
+
+def reference_arrays(scenario, after: float, cache: Path | None = None) -> dict:
+    """The unpushed reference's log (t, q, v, stance, tau, foot forces, COM, hip, stance foot
+    x), simulated long enough
+    for three touchdowns after the pushed step's end; cached in ``cache`` (.npz) when given."""
+    keys = ("t", "q", "v", "stance", "tau", "force_right", "force_left", "com_xy")
+    if cache is not None and cache.is_file():
+        with np.load(cache) as z:
+            return {k: z[k] for k in z.files}
+    import copy
+
+    from lipwalk_drake.simulate import run
+
+    s = copy.deepcopy(scenario)
+    s.pushes = []
+    s.output.meshcat = False
+    r = run(s, progress=False, duration=after + 2.5)
+    if r.fell:
+        raise RuntimeError(f"{s.name}: the unpushed reference fell ({r.fall_cause})")
+    arrays = {k: np.asarray(r.arrays[k]) for k in keys}
+    arrays["hip_xy"] = arrays["q"][:, :2].copy()
+    arrays["stance_foot_x"] = np.asarray(r.arrays["stance_foot_x"])
+    if cache is not None:
+        cache.parent.mkdir(parents=True, exist_ok=True)
+        np.savez(cache, **arrays)
+    return arrays
+
+
+def pushed_step(arrays: dict, after: float) -> tuple[float, float]:
+    """The touchdowns [s] that bound the first step starting at or after ``after``."""
+    td = touchdowns(arrays)
+    td = td[td >= after - 1e-9]
+    if len(td) < 5:
+        raise RuntimeError(f"the reference has too few steps after {after} s")
+    return float(td[0]), float(td[1])
+
+
+def lip_bound(arrays: dict, after: float, direction: str, duration: float, scenario):
+    """The LIP bound per phase that ``lipwalk sweep`` draws (its own LIP point, trigger and
+    E_max): phases (100,) and magnitudes [N] (NaN without a bound)."""
+    from lipwalk_drake import lip
+    from lipwalk_drake.analysis.measures import lip_geometry, lip_series
+    from lipwalk_drake.analysis.sweep import bound_magnitude
+
+    t0, t1 = pushed_step(arrays, after)
+    lip_point, X, z0 = lip_geometry(scenario)
+    x, xd = lip_series(arrays, lip_point)
+    ph = np.linspace(0.0, 1.0, 101)[:-1]
+    idx = np.clip(np.searchsorted(arrays["t"], t0 + ph * (t1 - t0) - 1e-9), 0, len(x) - 1)
+    ref = {
+        "phases": ph,
+        "x": x[idx],
+        "xdot": xd[idx],
+        "e": [lip.orbit_energy(a, b, z0) for a, b in zip(x[idx], xd[idx])],
+    }
+    return bound_magnitude(ref, direction, duration, lip.e_max(X, scenario.planner.t_min, z0), z0)
+
+
+def _row(name, lim, direction, phase, onset, kind, rec) -> dict:
+    c = rec.check
+    d = list(rec.durations) + [math.nan] * 4
+    steps = [math.nan, math.nan]
+    if rec.motion is not None:  # new foot minus old foot at the two touchdowns [m]
+        segs = rec.motion.segments
+        steps = [float(swing_rel_stance(segs[i].qe[-1], segs[i].stance)[0]) for i in (1, 2)]
+    return {
+        "scenario": name,
+        "e_target": lim.e_max - 0.15,
+        "impacts": int(lim.impacts),
+        "direction": direction,
+        "phase": phase,
+        "onset": onset,
+        "kind": kind,
+        "magnitude": rec.push,
+        "status": rec.status,
+        "e_end": rec.e_end,
+        "t_post": d[1],
+        "t_step2": d[2],
+        "t_step3": d[3],
+        "step2": steps[0],
+        "step3": steps[1],
+        "friction_use": rec.friction_use,
+        "torque_use": rec.torque_use,
+        "q_err": c.get("q_err", math.nan),
+        "landing_gap": c.get("landing_gap", math.nan),
+        "cone_excess": c.get("cone_excess", math.nan),
+        "drift": c.get("drift", math.nan),
+        "guess": rec.guess,
+        "mesh": "x".join(str(n) for n in rec.mesh),
+        "wall_time": rec.wall_time,
+    }
+
+
+def _fmt(v) -> str:
+    return f"{v:.6g}" if isinstance(v, float) else str(v)
+
+
+def run_map(
+    scenarios: Sequence,
+    magnitudes: Sequence[float],
+    phases: Sequence[float],
+    directions: Sequence[str],
+    out: Path,
+    duration: float = 0.1,
+    after: float = 2.0,
+    impacts: bool = True,
+    disc: Discretization | None = None,
+    bound: bool = True,
+    progress: bool = True,
+) -> list[dict]:
+    """The map (module docstring); rows are appended to ``out/basin.csv`` as cells finish."""
+    disc = disc or Discretization()
+    out.mkdir(parents=True, exist_ok=True)
+    path = out / "basin.csv"
+    new = not path.is_file()
+    rows: list[dict] = []
+    with path.open("a", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        if new:
+            w.writeheader()
+        for sc in scenarios:
+            lim = limits_for(sc, impacts)
+            arrays = reference_arrays(sc, after, out / f"ref_{sc.name}.npz")
+            t0, t1 = pushed_step(arrays, after)
+            for direction in directions:
+                sign = DIRECTIONS[direction]
+                before: dict[float, object] = {}  # the previous phase's motions, by magnitude
+                for phase in phases:
+                    onset = t0 + float(phase) * (t1 - t0)
+                    pre = prepush_state(arrays, onset)
+                    recs = _column(pre, arrays, sorted(magnitudes), sign, duration, lim, disc,
+                                   before)  # fmt: skip
+                    best = None
+                    for mag, rec in recs.items():
+                        rows.append(_row(sc.name, lim, direction, phase, pre.t, "grid", rec))
+                        w.writerow({k: _fmt(v) for k, v in rows[-1].items()})
+                        best = rec if rec.recovered else best
+                        if progress:
+                            print(
+                                f"{sc.name} {direction} phase {phase:g} {mag:g} N: {rec.status}"
+                                f" ({rec.wall_time:.1f} s)",
+                                file=sys.stderr,
+                            )
+                    fh.flush()
+                    before = {m: r.motion for m, r in recs.items() if r.recovered}
+                    if bound and best is not None:
+                        rec = _bound(pre, sign, duration, lim, disc, best, arrays)
+                        rows.append(_row(sc.name, lim, direction, phase, pre.t, "max", rec))
+                        w.writerow({k: _fmt(v) for k, v in rows[-1].items()})
+                        fh.flush()
+                        if progress:
+                            print(
+                                f"  max {rec.push:.0f} N ({rec.wall_time:.1f} s)", file=sys.stderr
+                            )
+    return rows
+
+
+def _column(pre, arrays, mags, sign, duration, lim, disc, before: dict) -> dict:
+    """One phase: the magnitudes in increasing order, each tried from the motion that recovered
+    the previous one, the same magnitude's motion at the previous phase (``before``), the LIP
+    plan and the unpushed motion; then each cell not recovered once more from the motion of the
+    nearest larger magnitude recovered (an NLP solver misses feasible points: a second start
+    lowers the false "not found")."""
+    recs: dict = {}
+    warm: list = []
+    for mag in mags:
+        extra = [("previous phase", before[mag])] if mag in before else []
+        g = default_guesses(pre, arrays, mag, sign, duration, lim, lim.e_max - 0.15, warm + extra)
+        recs[mag] = solve_recovery(pre, mag, sign, duration, lim, disc, g)
+        if recs[mag].recovered:
+            warm = [("smaller push", recs[mag].motion)]
+    for i, mag in enumerate(mags):
+        above = [recs[m] for m in mags[i + 1 :] if recs[m].recovered]
+        if recs[mag].recovered or not above:
+            continue
+        rec = solve_recovery(
+            pre, mag, sign, duration, lim, disc, [("larger push", above[0].motion)]
+        )
+        first = recs[mag]
+        keep = rec if rec.recovered else first
+        keep.attempts = first.attempts + rec.attempts
+        keep.wall_time = first.wall_time + rec.wall_time
+        recs[mag] = keep
+    return recs
+
+
+def _bound(pre, sign, duration, lim, disc, best, arrays):
+    """The largest magnitude found: maximized on the coarse mesh from the best recovered motion,
+    then confirmed on the refined mesh (:func:`solve_recovery`); when the confirmation fails,
+    bisected between the best recovered magnitude and that maximum (3 solves, each from the
+    last recovered motion and the maximizing one)."""
+    t = time.perf_counter()
+    m = max_push(pre, sign, duration, lim, disc, [("best", best.motion)], best.push,
+                 iterations=400, refine=0)  # fmt: skip
+    hi = m.push if m.motion is not None else best.push
+    lo = best
+    if hi > best.push + 1.0:
+        g = [("max", m.motion), ("best", best.motion)]
+        rec = solve_recovery(pre, hi, sign, duration, lim, disc, g, refine=1)
+        if rec.recovered:
+            lo = rec
+        else:
+            for _ in range(3):
+                mid = 0.5 * (lo.push + hi)
+                g = [("bisection", lo.motion), ("max", m.motion)]
+                rec = solve_recovery(pre, mid, sign, duration, lim, disc, g)
+                lo, hi = (rec, hi) if rec.recovered else (lo, mid)
+    lo.wall_time = time.perf_counter() - t
+    return lo
+
+
+def plot_map(rows: Sequence[dict], out: Path, scenarios: Sequence, after: float,
+             duration: float) -> list[Path]:  # fmt: skip
+    """One PNG per scenario: a panel per direction, cells marked recovered (green circle),
+    inaccurate (orange square) or not found (red cross), the physical bound (largest recovered
+    magnitude per phase, black) and the sweep's LIP bound (dashed)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    style = {"recovered": ("o", "#1a9850"), "inaccurate": ("s", "#fdae61"),
+             "not_found": ("x", "#d62728")}  # fmt: skip
+    written = []
+    for sc in scenarios:
+        sr = [r for r in rows if r["scenario"] == sc.name]
+        dirs = list(dict.fromkeys(r["direction"] for r in sr))
+        if not dirs:
+            continue
+        fig, axs = plt.subplots(1, len(dirs), figsize=(5.2 * len(dirs), 4.2), squeeze=False)
+        arrays = reference_arrays(sc, after, out / f"ref_{sc.name}.npz")
+        for ax, direction in zip(axs[0], dirs):
+            dr = [r for r in sr if r["direction"] == direction]
+            for status, (mk, col) in style.items():
+                pts = [(r["phase"], r["magnitude"]) for r in dr
+                       if r["kind"] == "grid" and r["status"] == status]  # fmt: skip
+                if pts:
+                    ax.scatter(*zip(*pts), marker=mk, c=col, label=status, zorder=3)
+            edge = {}
+            for r in dr:
+                if r["status"] == "recovered":
+                    edge[r["phase"]] = max(edge.get(r["phase"], 0.0), r["magnitude"])
+            if edge:
+                ph = sorted(edge)
+                ax.plot(ph, [edge[p] for p in ph], "k*-", lw=1.5, label="physical bound (found)")
+            try:
+                ph, fb = lip_bound(arrays, after, direction, duration, sc)
+                ax.plot(ph, np.maximum(fb, 0.0), "k--", lw=1.0, label="LIP bound (sweep)")
+            except Exception as err:  # noqa: BLE001 - the sweep's bound is only for comparison
+                print(f"lipwalk basin: no LIP bound drawn ({err})", file=sys.stderr)
+            ax.set_xlabel("push onset, phase of the step [-]")
+            ax.set_ylabel(f"push magnitude [N] ({duration:g} s)")
+            ax.set_title(f"{sc.name}, {direction}", fontsize=10)
+            ax.legend(fontsize=7, loc="upper right")
+        fig.suptitle(
+            "physical push basin: a recovery within torque and friction limits", fontsize=10
+        )
+        fig.tight_layout()
+        p = out / f"basin_{sc.name}.png"
+        fig.savefig(p, dpi=110)
+        plt.close(fig)
+        written.append(p)
+    return written
+
+
+def read_rows(path: Path) -> list[dict]:
+    """The rows of a ``basin.csv``, numbers as floats."""
+    with Path(path).open(newline="") as fh:
+        rows = list(csv.DictReader(fh))
+    for r in rows:
+        for k, v in r.items():
+            if k not in ("scenario", "direction", "kind", "status", "guess", "mesh"):
+                r[k] = float(v) if v not in ("", "None") else math.nan
+    return rows
+
+
+def _floats(text: str) -> list[float]:
+    return [float(v) for v in str(text).split(",") if v.strip()]
+
+
+def add_subparser(subparsers) -> argparse.ArgumentParser:
+    """Add ``lipwalk basin``; the command calls :func:`main`."""
+    p = subparsers.add_parser(
+        "basin",
+        help="physical push basin by trajectory optimization (any motion within the limits)",
+        description="The physical push basin, magnitude x onset phase x direction: per cell, "
+        "whether any motion within the torque limit and the friction cone recovers (Drake "
+        "MathematicalProgram over the pushed stance and two more steps). Writes OUT/basin.csv "
+        "and OUT/basin_<scenario>.png; a rerun resumes. docs/basin.md.",
+    )
+    p.add_argument("scenarios", nargs="+", help="scenario YAML files or names in diagrams/")
+    p.add_argument("--magnitudes", default="0,50,100,150,200", help="push magnitudes [N]")
+    p.add_argument("--phases", default="0,0.12,0.24,0.36,0.48,0.6,0.72,0.84,0.95",
+                   help="onset phases of the pushed step [-]")  # fmt: skip
+    p.add_argument("--directions", default="forward,backward", help="forward and/or backward")
+    p.add_argument("--duration", type=float, default=0.1, help="push duration [s]")
+    p.add_argument("--after", type=float, default=2.0, help="first step at or after [s]")
+    p.add_argument("--soft", action="store_true", help="soft landings (no impacts)")
+    p.add_argument("--mesh", default="4,5,8", help="intervals: push, rest of stance, step")
+    p.add_argument("--no-bound", action="store_true", help="skip the largest-push search")
+    p.add_argument("--out", type=Path, default=Path("out") / "basin", help="output folder")
+    p.add_argument("--quiet", action="store_true", help="no progress lines")
+    p.set_defaults(func=main)
+    return p
+
+
+def main(args: argparse.Namespace) -> int:
+    """``lipwalk basin``: 0 done, 2 bad input."""
+    from lipwalk_drake.scenario import ScenarioError, load_scenario
+
+    try:
+        scenarios = [load_scenario(s) for s in args.scenarios]
+        dirs = [d.strip() for d in args.directions.split(",") if d.strip()]
+        if any(d not in DIRECTIONS for d in dirs):
+            raise ValueError(f"--directions: one of {', '.join(DIRECTIONS)}")
+        disc = Discretization(*(int(v) for v in args.mesh.split(",")))
+        mags, phases = _floats(args.magnitudes), _floats(args.phases)
+    except (ValueError, TypeError, ScenarioError) as err:
+        print(f"lipwalk basin: {err}", file=sys.stderr)
+        return 2
+    rows = run_map(scenarios, mags, phases, dirs, args.out, args.duration, args.after,
+                   not args.soft, disc, not args.no_bound, not args.quiet)  # fmt: skip
+    n = sum(1 for r in rows if r["kind"] == "grid" and r["status"] == "recovered")
+    print(f"{args.out / 'basin.csv'}: {len(rows)} new rows, {n} grid cells recovered")
+    rows = read_rows(args.out / "basin.csv")
+    for p in plot_map(rows, args.out, scenarios, args.after, args.duration):
+        print(f"  map: {p}")
+    return 0

@@ -1,0 +1,138 @@
+"""The physical push basin (lipwalk_drake.analysis.basin): the model against Drake, and the
+optimizer's three sanity checks on a coarse mesh -- no push and a small push recover, a push far
+beyond the robot's means is not found."""
+
+import argparse
+
+import numpy as np
+import pytest
+from pydrake.autodiffutils import ExtractGradient, InitializeAutoDiff
+from pydrake.multibody.tree import JacobianWrtVariable
+
+from lipwalk_drake import model
+from lipwalk_drake.analysis import basin_model as bm
+from lipwalk_drake.analysis.basin import Discretization, solve_recovery
+from lipwalk_drake.analysis.basin_guess import default_guesses, prepush_state, touchdowns
+from lipwalk_drake.analysis.basin_map import add_subparser, limits_for
+
+QE = np.array([0.71, -0.36, -0.48, 0.96, 0.03])  # Table 2 with a slight torso pitch [rad]
+QD = np.array([0.4, -0.9, 1.5, -2.0, 0.1])  # [rad/s]
+
+
+@pytest.mark.parametrize("stance", [model.RIGHT, model.LEFT])
+def test_pinned_kinematics_pin_the_stance_foot(stance):
+    q, v, _ = bm.plant_state(QE, QD, np.zeros(5), stance)
+    np.testing.assert_allclose(model.foot_points(q)[stance], [0.0, 0.0], atol=1e-12)
+    # the foot point's velocity, by central differences of foot_points along v (= q' here)
+    eps = 1e-7
+    vel = (model.foot_points(q + eps * v) - model.foot_points(q - eps * v)) / (2 * eps)
+    np.testing.assert_allclose(vel[stance], [0.0, 0.0], atol=1e-6)
+
+
+@pytest.mark.parametrize("stance", [model.RIGHT, model.LEFT])
+def test_knot_dynamics_match_drake_forward_dynamics(stance):
+    """The residual (closed-form kinematics, gravity folded into the inverse dynamics, the push
+    at the torso COM) vanishes at the accelerations and ground force that Drake's pinned
+    dynamics (PinnedStanceDynamics, Drake's Jacobians) give."""
+    u, push = np.array([40.0, -70.0, 25.0, 10.0]), 80.0
+    qdd, lam = bm.forward_dynamics(QE, QD, u, stance, push)
+    x = np.r_[QE, QD, qdd / bm.A_S, u / 150.0, lam / bm.LAM_S, push / bm.F_S]
+    assert np.max(np.abs(bm.dynamics_residual(x, stance, 1.0, 150.0))) < 1e-10
+    # its AutoDiff gradient is the finite-difference one
+    g = ExtractGradient(bm.dynamics_residual(InitializeAutoDiff(x).ravel(), stance, 1.0, 150.0))
+    eye = np.eye(len(x))
+    fd = (
+        np.array(
+            [
+                bm.dynamics_residual(x + 1e-6 * e, stance, 1.0, 150.0)
+                - bm.dynamics_residual(x - 1e-6 * e, stance, 1.0, 150.0)
+                for e in eye
+            ]
+        ).T
+        / 2e-6
+    )
+    np.testing.assert_allclose(g, fd, atol=1e-5)
+
+
+def test_push_generalized_force_is_drakes():
+    plant, ctx, _ = bm._plants()[float]
+    q, _, _ = bm.plant_state(QE, QD, np.zeros(5), model.RIGHT)
+    plant.SetPositions(ctx, q)
+    frame = plant.GetBodyByName(model.TORSO_BODY).body_frame()
+    J = plant.CalcJacobianTranslationalVelocity(
+        ctx, JacobianWrtVariable.kV, frame, [0, 0, model.TORSO_COM], plant.world_frame(),
+        plant.world_frame(),
+    )  # fmt: skip
+    gen = J.T @ np.array([100.0, 0.0, 0.0])
+    np.testing.assert_allclose(gen[:3], [100.0, 0.0, 100.0 * model.TORSO_COM * np.cos(QE[4])])
+    np.testing.assert_allclose(gen[3:], 0.0, atol=1e-12)
+
+
+def test_terminal_energy_uses_the_angular_momentum_about_the_foot():
+    """At rest the energy is -g x_c^2 / (2 z0) and L = 0."""
+    xi, vl, e, xc, lcm, zc, vz, _ = bm.terminal_values(np.r_[QE, np.zeros(5)], 0, 0.61)
+    assert vl == pytest.approx(0.0, abs=1e-12) and lcm == pytest.approx(0.0, abs=1e-12)
+    assert e == pytest.approx(-0.5 * 9.81 / 0.61 * xc * xc)
+    assert 0.55 < zc < 0.7 and vz == pytest.approx(0.0, abs=1e-12)
+
+
+def test_cli_parses_the_map_arguments():
+    p = argparse.ArgumentParser()
+    add_subparser(p.add_subparsers(dest="command"))
+    a = p.parse_args(["basin", "paper_edes05", "--magnitudes", "0,100", "--soft"])
+    assert a.scenarios == ["paper_edes05"] and a.magnitudes == "0,100" and a.soft
+
+
+# --- the optimizer (slow: each solve takes seconds) ---------------------------------------------
+
+
+@pytest.fixture(scope="module")
+def steady():
+    """A 2.2 s unpushed walk of paper_edes05 and the mid-stance state of its last full step."""
+    from lipwalk_drake.scenario import load_scenario
+    from lipwalk_drake.simulate import run
+
+    scenario = load_scenario("paper_edes05", ["output.meshcat=false"])
+    scenario.pushes = []
+    r = run(scenario, progress=False, duration=2.2)
+    assert not r.fell
+    a = r.arrays
+    td = touchdowns(a)
+    pre = prepush_state(a, 0.5 * (td[-3] + td[-2]))
+    return scenario, a, pre
+
+
+COARSE = Discretization(3, 3, 6)
+
+
+def _solve(steady, push: float, **kw):
+    scenario, arrays, pre = steady
+    lim = limits_for(scenario)
+    guesses = default_guesses(pre, arrays, push, 1.0, 0.1, lim, lim.e_max - 0.15)
+    return solve_recovery(pre, push, 1.0, 0.1, lim, COARSE, guesses, **kw), lim
+
+
+@pytest.mark.slow
+def test_no_push_from_steady_walking_recovers(steady):
+    rec, lim = _solve(steady, 0.0)
+    assert rec.recovered, rec.attempts
+    assert rec.e_end <= lim.e_max + 1e-3 and rec.check["accurate"]
+    assert rec.torque_use <= 1.0 + 1e-6 and rec.friction_use <= 1.0 + 1e-6
+    assert all(lim.t_stance_min - 1e-6 <= d <= lim.t_stance_max + 1e-6 for d in rec.durations[2:])
+
+
+@pytest.mark.slow
+def test_small_push_recovers(steady):
+    rec, _ = _solve(steady, 20.0)
+    assert rec.recovered, rec.attempts
+    assert rec.push == pytest.approx(20.0)
+
+
+@pytest.mark.slow
+def test_push_far_beyond_the_robot_is_not_found(steady):
+    """1000 N x 0.1 s (a 2.6 m/s kick on a 39 kg robot): reported not found (never "proven
+    infeasible"). 400 N is not beyond this model: with rigid impacts the map finds recoveries
+    from 400 N forward pushes at mid-stance."""
+    rec, _ = _solve(steady, 1000.0, iterations=100)
+    assert not rec.recovered and rec.status in ("not_found", "inaccurate")
+    assert rec.motion is None or rec.status == "inaccurate"
