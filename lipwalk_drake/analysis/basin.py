@@ -49,8 +49,11 @@ with a shorter step).
 intervals each; Hermite-Simpson collocation on (q_e, q_e') with q_e'', u and lambda at knots and
 midpoints; the segment durations are variables (the push's is fixed). Pure feasibility (no cost)
 in :func:`solve_recovery`; the push magnitude maximized in :func:`max_push`. Solver: SNOPT
-(IPOPT when asked). Every motion found is checked by integrating it
-(:func:`.basin_model.check_motion`) and re-solved on a finer mesh when the check fails.
+(IPOPT when asked: as fast on the cases tried). Boxes that keep the solver in a sane region (not
+physical limits; they may bind only for the largest pushes of :func:`max_push`): |q_e'| <= 30
+rad/s, |q_e''| <= 2000 rad/s^2, lambda_z <= 5 m g, touchdown impulses <= 100 N s. Every motion
+found is checked by integrating it (:func:`.basin_model.check_motion`) and re-solved on a finer
+mesh when the check fails.
 
 *What a result means.* ``recovered``: a motion satisfying every constraint was found and the
 integrated dynamics confirm it. ``inaccurate``: the solver's motion holds only on its mesh.

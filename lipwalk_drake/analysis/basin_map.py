@@ -6,8 +6,11 @@ For each scenario an unpushed reference is simulated (:func:`lipwalk_drake.simul
 onset is the pre-push state, the state the real controller would be in; the push's effect is
 simulated inside the optimization of :mod:`lipwalk_drake.analysis.basin`, which does not depend
 on the walking controller. Per (direction, phase) the magnitudes are tried in increasing order,
-each warm-started from the motion that recovered the previous one, then the largest recoverable
-magnitude is maximized (``kind = max`` rows: a lower bound on the basin's edge).
+each warm-started from the motion that recovered the previous one (and from the previous phase's,
+a LIP plan and the unpushed motion), with SNOPT and then IPOPT; cells not recovered are tried
+again from the motion of a larger push that was; then the largest recoverable magnitude is
+maximized (``kind = max`` rows: a lower bound on the basin's edge). A rerun keeps the columns
+already fully recovered and solves the others again.
 
 Writes ``<out>/basin.csv`` (one row per cell; columns :data:`COLUMNS`) and
 ``<out>/basin_<scenario>.png`` (recovered / not found per cell, the physical bound per phase and
@@ -164,6 +167,10 @@ def _fmt(v) -> str:
     return f"{v:.6g}" if isinstance(v, float) else str(v)
 
 
+def _key(r: dict) -> tuple:
+    return (r["scenario"], int(r["impacts"]), r["direction"], round(float(r["phase"]), 9))
+
+
 def run_map(
     scenarios: Sequence,
     magnitudes: Sequence[float],
@@ -176,16 +183,31 @@ def run_map(
     disc: Discretization | None = None,
     bound: bool = True,
     progress: bool = True,
+    solvers: tuple[str, ...] = ("snopt", "ipopt"),
 ) -> list[dict]:
-    """The map (module docstring); rows are appended to ``out/basin.csv`` as cells finish."""
+    """The map (module docstring), resumed: a column (scenario, landing model, direction,
+    phase) already in ``out/basin.csv`` with every magnitude recovered (and its max row when
+    ``bound``) is kept, the others are solved again. Columns are appended to the CSV as they
+    finish; at the end it is rewritten without the superseded rows. Returns this call's rows."""
     disc = disc or Discretization()
     out.mkdir(parents=True, exist_ok=True)
     path = out / "basin.csv"
-    new = not path.is_file()
+    old = read_rows(path) if path.is_file() else []
+    kept: dict[tuple, list[dict]] = {}
+    for r in old:
+        kept.setdefault(_key(r), []).append(r)
+    need = {float(m) for m in magnitudes}
+
+    def complete(rs: list[dict]) -> bool:
+        ok = {
+            float(r["magnitude"]) for r in rs if r["kind"] == "grid" and r["status"] == "recovered"
+        }
+        return need <= ok and (not bound or any(r["kind"] == "max" for r in rs))
+
     rows: list[dict] = []
     with path.open("a", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=COLUMNS)
-        if new:
+        if not old:
             w.writeheader()
         for sc in scenarios:
             lim = limits_for(sc, impacts)
@@ -195,14 +217,20 @@ def run_map(
                 sign = DIRECTIONS[direction]
                 before: dict[float, object] = {}  # the previous phase's motions, by magnitude
                 for phase in phases:
+                    k = (sc.name, int(impacts), direction, round(float(phase), 9))
+                    if complete(kept.get(k, [])):
+                        rows += kept[k]
+                        before = {}
+                        continue
+                    kept.pop(k, None)
                     onset = t0 + float(phase) * (t1 - t0)
                     pre = prepush_state(arrays, onset)
-                    recs = _column(pre, arrays, sorted(magnitudes), sign, duration, lim, disc,
-                                   before)  # fmt: skip
+                    recs = _column(pre, arrays, sorted(need), sign, duration, lim, disc, before,
+                                   solvers)  # fmt: skip
                     best = None
                     for mag, rec in recs.items():
                         rows.append(_row(sc.name, lim, direction, phase, pre.t, "grid", rec))
-                        w.writerow({k: _fmt(v) for k, v in rows[-1].items()})
+                        w.writerow({c: _fmt(v) for c, v in rows[-1].items()})
                         best = rec if rec.recovered else best
                         if progress:
                             print(
@@ -215,27 +243,34 @@ def run_map(
                     if bound and best is not None:
                         rec = _bound(pre, sign, duration, lim, disc, best, arrays)
                         rows.append(_row(sc.name, lim, direction, phase, pre.t, "max", rec))
-                        w.writerow({k: _fmt(v) for k, v in rows[-1].items()})
+                        w.writerow({c: _fmt(v) for c, v in rows[-1].items()})
                         fh.flush()
                         if progress:
                             print(
                                 f"  max {rec.push:.0f} N ({rec.wall_time:.1f} s)", file=sys.stderr
                             )
+    done = {_key(r) for r in rows}
+    final = [r for rs in kept.values() for r in rs if _key(r) not in done] + rows
+    with path.open("w", newline="") as fh:
+        w = csv.DictWriter(fh, fieldnames=COLUMNS)
+        w.writeheader()
+        for r in final:
+            w.writerow({c: _fmt(r.get(c, "")) for c in COLUMNS})
     return rows
 
 
-def _column(pre, arrays, mags, sign, duration, lim, disc, before: dict) -> dict:
+def _column(pre, arrays, mags, sign, duration, lim, disc, before: dict, solvers) -> dict:
     """One phase: the magnitudes in increasing order, each tried from the motion that recovered
     the previous one, the same magnitude's motion at the previous phase (``before``), the LIP
-    plan and the unpushed motion; then each cell not recovered once more from the motion of the
-    nearest larger magnitude recovered (an NLP solver misses feasible points: a second start
-    lowers the false "not found")."""
+    plan and the unpushed motion, with each of ``solvers`` in turn; then each cell not recovered
+    once more from the motion of the nearest larger magnitude recovered (an NLP solver misses
+    feasible points: another start and another solver lower the false "not found")."""
     recs: dict = {}
     warm: list = []
     for mag in mags:
         extra = [("previous phase", before[mag])] if mag in before else []
         g = default_guesses(pre, arrays, mag, sign, duration, lim, lim.e_max - 0.15, warm + extra)
-        recs[mag] = solve_recovery(pre, mag, sign, duration, lim, disc, g)
+        recs[mag] = solve_recovery(pre, mag, sign, duration, lim, disc, g, solvers)
         if recs[mag].recovered:
             warm = [("smaller push", recs[mag].motion)]
     for i, mag in enumerate(mags):
@@ -296,7 +331,7 @@ def plot_map(rows: Sequence[dict], out: Path, scenarios: Sequence, after: float,
         dirs = list(dict.fromkeys(r["direction"] for r in sr))
         if not dirs:
             continue
-        fig, axs = plt.subplots(1, len(dirs), figsize=(5.2 * len(dirs), 4.2), squeeze=False)
+        fig, axs = plt.subplots(1, len(dirs), figsize=(5.2 * len(dirs), 4.6), squeeze=False)
         arrays = reference_arrays(sc, after, out / f"ref_{sc.name}.npz")
         for ax, direction in zip(axs[0], dirs):
             dr = [r for r in sr if r["direction"] == direction]
@@ -319,12 +354,18 @@ def plot_map(rows: Sequence[dict], out: Path, scenarios: Sequence, after: float,
                 print(f"lipwalk basin: no LIP bound drawn ({err})", file=sys.stderr)
             ax.set_xlabel("push onset, phase of the step [-]")
             ax.set_ylabel(f"push magnitude [N] ({duration:g} s)")
-            ax.set_title(f"{sc.name}, {direction}", fontsize=10)
-            ax.legend(fontsize=7, loc="upper right")
+            kind = "rigid impacts" if any(r["impacts"] == 1 for r in dr) else "soft landings"
+            ax.set_title(f"{sc.name}, {direction} ({kind})", fontsize=10)
+        legend = {}
+        for ax in axs[0]:
+            legend.update(zip(*reversed(ax.get_legend_handles_labels())))
+        fig.legend(legend.values(), legend.keys(), loc="lower center", ncol=5, fontsize=8)
         fig.suptitle(
-            "physical push basin: a recovery within torque and friction limits", fontsize=10
+            "physical push basin: a recovery within torque and friction limits found "
+            "(the bound: largest magnitude found, a lower bound)",
+            fontsize=10,
         )
-        fig.tight_layout()
+        fig.tight_layout(rect=(0, 0.07, 1, 1))
         p = out / f"basin_{sc.name}.png"
         fig.savefig(p, dpi=110)
         plt.close(fig)
@@ -369,6 +410,9 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
     p.add_argument("--no-bound", action="store_true", help="skip the largest-push search")
     p.add_argument("--out", type=Path, default=Path("out") / "basin", help="output folder")
     p.add_argument("--quiet", action="store_true", help="no progress lines")
+    from lipwalk_drake.scenario import add_override_argument
+
+    add_override_argument(p, help="override every scenario, e.g. --set contact.mu=0.36")
     p.set_defaults(func=main)
     return p
 
@@ -378,7 +422,7 @@ def main(args: argparse.Namespace) -> int:
     from lipwalk_drake.scenario import ScenarioError, load_scenario
 
     try:
-        scenarios = [load_scenario(s) for s in args.scenarios]
+        scenarios = [load_scenario(s, list(args.overrides)) for s in args.scenarios]
         dirs = [d.strip() for d in args.directions.split(",") if d.strip()]
         if any(d not in DIRECTIONS for d in dirs):
             raise ValueError(f"--directions: one of {', '.join(DIRECTIONS)}")
@@ -390,7 +434,7 @@ def main(args: argparse.Namespace) -> int:
     rows = run_map(scenarios, mags, phases, dirs, args.out, args.duration, args.after,
                    not args.soft, disc, not args.no_bound, not args.quiet)  # fmt: skip
     n = sum(1 for r in rows if r["kind"] == "grid" and r["status"] == "recovered")
-    print(f"{args.out / 'basin.csv'}: {len(rows)} new rows, {n} grid cells recovered")
+    print(f"{args.out / 'basin.csv'}: {len(rows)} rows, {n} grid cells recovered")
     rows = read_rows(args.out / "basin.csv")
     for p in plot_map(rows, args.out, scenarios, args.after, args.duration):
         print(f"  map: {p}")

@@ -100,7 +100,7 @@ class Discretization:
 
     n_push: int = 4
     n_post: int = 5
-    n_step: int = 9
+    n_step: int = 8
 
     def counts(self) -> tuple[int, int, int, int]:
         return (self.n_push, self.n_post, self.n_step, self.n_step)
