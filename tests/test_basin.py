@@ -3,6 +3,7 @@ optimizer's three sanity checks on a coarse mesh -- no push and a small push rec
 beyond the robot's means is not found."""
 
 import argparse
+from dataclasses import replace as dc_replace
 
 import numpy as np
 import pytest
@@ -118,6 +119,9 @@ def test_no_push_from_steady_walking_recovers(steady):
     assert rec.recovered, rec.attempts
     assert rec.e_end <= lim.e_max + 1e-3 and rec.check["accurate"]
     assert rec.torque_use <= 1.0 + 1e-6 and rec.friction_use <= 1.0 + 1e-6
+    # the friction cone holds at the program's points and, integrated, between them
+    assert rec.check["knot_cone_excess"] <= lim.acc_knot
+    assert rec.check["mu_needed"] <= lim.mu + lim.acc_mu
     assert all(lim.t_stance_min - 1e-6 <= d <= lim.t_stance_max + 1e-6 for d in rec.durations[2:])
 
 
@@ -136,3 +140,22 @@ def test_push_far_beyond_the_robot_is_not_found(steady):
     rec, _ = _solve(steady, 1000.0, iterations=100)
     assert not rec.recovered and rec.status in ("not_found", "inaccurate")
     assert rec.motion is None or rec.status == "inaccurate"
+
+
+def test_a_motion_outside_the_friction_cone_is_not_accurate():
+    """check_motion's friction verdict: a ground force over mu at the program's own points
+    (knot_cone_excess) fails the check whatever the integration says."""
+    lim = bm.BasinLimits()
+    n = 3
+    t = np.linspace(0.0, 0.02, n)
+    qdd, lam = bm.forward_dynamics(QE, np.zeros(5), np.zeros(4), model.RIGHT, 0.0)
+    seg = bm.Segment(
+        t, np.tile(QE, (n, 1)), np.zeros((n, 5)), np.tile(qdd, (n, 1)), np.zeros((n, 4)),
+        np.tile(lam, (n, 1)), model.RIGHT,
+    )  # fmt: skip
+    ok = bm.check_motion(bm.Motion([seg], [], 0.0), lim, 1.0)
+    assert ok["knot_cone_excess"] == pytest.approx(abs(lam[0]) - lim.mu * lam[1])
+    assert ok["mu_needed"] >= 0.0
+    over = np.tile([lim.mu * lam[1] + 5.0, lam[1]], (n, 1))
+    bad = bm.check_motion(bm.Motion([dc_replace(seg, lam=over)], [], 0.0), lim, 1.0)
+    assert bad["knot_cone_excess"] == pytest.approx(5.0) and not bad["accurate"]

@@ -47,9 +47,10 @@ __all__ = [
 ]
 
 COLUMNS = (
-    "scenario", "e_target", "impacts", "direction", "phase", "onset", "kind", "magnitude",
-    "status", "e_end", "t_post", "t_step2", "t_step3", "step2", "step3", "friction_use",
-    "torque_use", "q_err", "landing_gap", "cone_excess", "drift", "guess", "mesh", "wall_time",
+    "scenario", "e_des", "e_target", "mu", "duration", "impacts", "direction", "phase", "onset",
+    "kind", "magnitude", "status", "e_end", "t_post", "t_step2", "t_step3", "step2", "step3",
+    "friction_use", "torque_use", "q_err", "landing_gap", "cone_excess", "mu_needed",
+    "knot_cone_excess", "drift", "guess", "mesh", "wall_time",
 )  # fmt: skip
 DIRECTIONS = {"forward": 1.0, "backward": -1.0}
 
@@ -128,7 +129,7 @@ def lip_bound(arrays: dict, after: float, direction: str, duration: float, scena
     return bound_magnitude(ref, direction, duration, lip.e_max(X, scenario.planner.t_min, z0), z0)
 
 
-def _row(name, lim, direction, phase, onset, kind, rec) -> dict:
+def _row(sc, lim, duration, direction, phase, onset, kind, rec) -> dict:
     c = rec.check
     d = list(rec.durations) + [math.nan] * 4
     steps = [math.nan, math.nan]
@@ -136,8 +137,11 @@ def _row(name, lim, direction, phase, onset, kind, rec) -> dict:
         segs = rec.motion.segments
         steps = [float(swing_rel_stance(segs[i].qe[-1], segs[i].stance)[0]) for i in (1, 2)]
     return {
-        "scenario": name,
+        "scenario": sc.name,
+        "e_des": float(sc.planner.e_des),
         "e_target": lim.e_max - 0.15,
+        "mu": lim.mu,
+        "duration": duration,
         "impacts": int(lim.impacts),
         "direction": direction,
         "phase": phase,
@@ -156,6 +160,8 @@ def _row(name, lim, direction, phase, onset, kind, rec) -> dict:
         "q_err": c.get("q_err", math.nan),
         "landing_gap": c.get("landing_gap", math.nan),
         "cone_excess": c.get("cone_excess", math.nan),
+        "mu_needed": c.get("mu_needed", math.nan),
+        "knot_cone_excess": c.get("knot_cone_excess", math.nan),
         "drift": c.get("drift", math.nan),
         "guess": rec.guess,
         "mesh": "x".join(str(n) for n in rec.mesh),
@@ -205,10 +211,9 @@ def run_map(
         return need <= ok and (not bound or any(r["kind"] == "max" for r in rs))
 
     rows: list[dict] = []
+    _write(path, old)  # the header of this version (an older CSV may lack columns)
     with path.open("a", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=COLUMNS)
-        if not old:
-            w.writeheader()
         for sc in scenarios:
             lim = limits_for(sc, impacts)
             arrays = reference_arrays(sc, after, out / f"ref_{sc.name}.npz")
@@ -229,7 +234,7 @@ def run_map(
                                    solvers)  # fmt: skip
                     best = None
                     for mag, rec in recs.items():
-                        rows.append(_row(sc.name, lim, direction, phase, pre.t, "grid", rec))
+                        rows.append(_row(sc, lim, duration, direction, phase, pre.t, "grid", rec))
                         w.writerow({c: _fmt(v) for c, v in rows[-1].items()})
                         best = rec if rec.recovered else best
                         if progress:
@@ -242,7 +247,7 @@ def run_map(
                     before = {m: r.motion for m, r in recs.items() if r.recovered}
                     if bound and best is not None:
                         rec = _bound(pre, sign, duration, lim, disc, best, arrays)
-                        rows.append(_row(sc.name, lim, direction, phase, pre.t, "max", rec))
+                        rows.append(_row(sc, lim, duration, direction, phase, pre.t, "max", rec))
                         w.writerow({c: _fmt(v) for c, v in rows[-1].items()})
                         fh.flush()
                         if progress:
@@ -250,13 +255,16 @@ def run_map(
                                 f"  max {rec.push:.0f} N ({rec.wall_time:.1f} s)", file=sys.stderr
                             )
     done = {_key(r) for r in rows}
-    final = [r for rs in kept.values() for r in rs if _key(r) not in done] + rows
+    _write(path, [r for rs in kept.values() for r in rs if _key(r) not in done] + rows)
+    return rows
+
+
+def _write(path: Path, rows: Sequence[dict]) -> None:
     with path.open("w", newline="") as fh:
         w = csv.DictWriter(fh, fieldnames=COLUMNS)
         w.writeheader()
-        for r in final:
+        for r in rows:
             w.writerow({c: _fmt(r.get(c, "")) for c in COLUMNS})
-    return rows
 
 
 def _column(pre, arrays, mags, sign, duration, lim, disc, before: dict, solvers) -> dict:

@@ -57,6 +57,9 @@ KNEES_E = (0, 3)
 # dynamics residual [N or N m].
 A_S, LAM_S, IMP_S, F_S, RES_S = 10.0, M_TOT * G, 10.0, 100.0, 100.0
 NSEG = 4
+#: Normal force [N] above which the integrated check's friction ratio is taken (as in
+#: :data:`lipwalk_drake.analysis.measures.FZ_LOADED`: near lift-off |F_x| / F_z means nothing).
+FZ_LOADED = 20.0
 
 
 @dc.dataclass(frozen=True)
@@ -86,12 +89,17 @@ class BasinLimits:
     # interval, integrated from its first knot with the optimized torques (1 ms RK4), ends within
     # acc_q [rad] and acc_qd [rad/s] of the optimized knot, the swing foot lands within
     # acc_landing [m] of the ground, the terminal energy is within acc_energy [J/kg] and the
-    # ground force leaves the friction cone by at most acc_force [N] (5 % of the weight).
+    # integrated ground force needs a friction coefficient of at most mu + acc_mu where it is
+    # loaded (F_z >= FZ_LOADED) and leaves the cone by at most acc_force [N] where it is not;
+    # at the program's own points the cone must hold to the solver's tolerance (acc_knot [N]).
+    # (An absolute 19 N allowance passed motions that needed mu = 0.56 between knots.)
     acc_q: float = 0.01
     acc_qd: float = 0.2
     acc_landing: float = 0.003
     acc_energy: float = 0.02
-    acc_force: float = 19.0
+    acc_mu: float = 0.01
+    acc_force: float = 2.0
+    acc_knot: float = 0.05
 
 
 @dc.dataclass(frozen=True)
@@ -354,11 +362,17 @@ def integrate_segment(
     interpolated between its points, a constant push ``push`` [N]. Returns the end q_e, q_e',
     the largest excess of the ground force over the friction cone, max(|F_x| - mu F_z) [N], and
     the least F_z [N] on the way."""
+    qe, qd, excess, fz, _ = _integrate(seg, push, mu, dt)
+    return qe, qd, excess, fz
+
+
+def _integrate(seg: Segment, push: float, mu: float, dt: float):
+    """:func:`integrate_segment`, and the largest |F_x| / F_z [-] where F_z >= FZ_LOADED."""
     T = seg.duration
     steps = max(int(math.ceil(T / dt)), 1)
     h = T / steps
     qe, qd = seg.qe[0].copy(), seg.qd[0].copy()
-    excess, fz = -math.inf, math.inf
+    excess, fz, ratio = -math.inf, math.inf, 0.0
 
     def f(t: float, qe_: np.ndarray, qd_: np.ndarray):
         u = np.array([np.interp(t, seg.t, seg.u[:, j]) for j in range(4)])
@@ -375,7 +389,9 @@ def integrate_segment(
         qd = qd + h / 6 * (k1[1] + 2 * k2[1] + 2 * k3[1] + k4[1])
         excess = max(excess, abs(k1[2][0]) - mu * k1[2][1])
         fz = min(fz, k1[2][1])
-    return qe, qd, excess, fz
+        if k1[2][1] >= FZ_LOADED:
+            ratio = max(ratio, abs(k1[2][0]) / k1[2][1])
+    return qe, qd, excess, fz, ratio
 
 
 def check_motion(motion: Motion, lim: BasinLimits, direction: float, dt: float = 1e-3) -> dict:
@@ -385,11 +401,16 @@ def check_motion(motion: Motion, lim: BasinLimits, direction: float, dt: float =
     would correct; integrating a whole segment open loop would rather measure the instability of
     the walking robot. Returns the largest local ``q_err`` [rad] and ``qd_err`` [rad/s], the
     swing foot's largest |height| at a planned touchdown ``landing_gap`` [m], the terminal
-    ``e_err`` [J/kg], ``cone_excess`` max(|F_x| - mu F_z) [N] and ``min_fz`` [N] along the
-    integrated intervals, ``drift`` the largest open-loop gap at a segment's end [rad] (for
+    ``e_err`` [J/kg], ``cone_excess`` max(|F_x| - mu F_z) [N], ``mu_needed`` max |F_x| / F_z
+    [-] (where F_z >= FZ_LOADED) and ``min_fz`` [N] along the integrated intervals,
+    ``knot_cone_excess`` max(|lambda_x| - mu lambda_z) [N] at the program's own points,
+    ``drift`` the largest open-loop gap at a segment's end [rad] (for
     information), and ``accurate`` (all within the ``acc_*`` tolerances of ``lim``)."""
     out: dict = {"q_err": 0.0, "qd_err": 0.0, "landing_gap": 0.0, "cone_excess": -math.inf}
-    out.update(min_fz=math.inf, drift=0.0, e_err=0.0)
+    out.update(min_fz=math.inf, drift=0.0, e_err=0.0, mu_needed=0.0)
+    # the program's own ground forces, at its collocation points (constrained to the cone)
+    knots = [np.abs(s.lam[:, 0]) - lim.mu * s.lam[:, 1] for s in motion.segments]
+    out["knot_cone_excess"] = float(max(np.max(k) for k in knots))
     for i, seg in enumerate(motion.segments):
         push = direction * motion.push if i == 0 else 0.0
         qe_end, _, _, _ = integrate_segment(seg, push, lim.mu, dt)
@@ -400,8 +421,9 @@ def check_motion(motion: Motion, lim: BasinLimits, direction: float, dt: float =
                 *(a[k : k + 3] for a in (seg.qe, seg.qd, seg.qdd, seg.u, seg.lam)),
                 seg.stance,
             )
-            qe, qd, excess, fz = integrate_segment(sub, push, lim.mu, dt)
+            qe, qd, excess, fz, ratio = _integrate(sub, push, lim.mu, dt)
             out["cone_excess"] = max(out["cone_excess"], excess)
+            out["mu_needed"] = max(out["mu_needed"], ratio)
             out["min_fz"] = min(out["min_fz"], fz)
             out["q_err"] = max(out["q_err"], float(np.max(np.abs(qe - seg.qe[k + 2]))))
             out["qd_err"] = max(out["qd_err"], float(np.max(np.abs(qd - seg.qd[k + 2]))))
@@ -418,5 +440,7 @@ def check_motion(motion: Motion, lim: BasinLimits, direction: float, dt: float =
         and out["landing_gap"] <= lim.acc_landing
         and abs(out["e_err"]) <= lim.acc_energy
         and out["cone_excess"] <= lim.acc_force
+        and out["mu_needed"] <= lim.mu + lim.acc_mu
+        and out["knot_cone_excess"] <= lim.acc_knot
     )
     return out
