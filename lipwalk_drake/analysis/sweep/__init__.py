@@ -27,6 +27,7 @@ The package, by job:
 ``run``       the sweep: plan, references, cells on an executor, the resumable CSV
 ``table``     the CSV's columns
 ``plots``     the heat maps and the LIP bound
+``physical``  the physical bound of a ``lipwalk basin`` CSV: drawn, and the cells inside it
 ``cli``       ``lipwalk sweep``
 ============  ===================================================================
 
@@ -44,6 +45,7 @@ from lipwalk_drake.analysis.measures import (
 )
 from lipwalk_drake.analysis.sweep.cli import add_subparser, main
 from lipwalk_drake.analysis.sweep.grid import GRID_KEYS, direction_angle, parse_grid
+from lipwalk_drake.analysis.sweep.physical import physical_bound, physical_summary, read_basin
 from lipwalk_drake.analysis.sweep.plots import bound_magnitude, plot_sweep
 from lipwalk_drake.analysis.sweep.run import SweepResult, run_sweep
 from lipwalk_drake.analysis.sweep.table import COLUMNS, KEY_COLUMNS, RESULT_COLUMNS
@@ -70,7 +72,10 @@ __all__ = [
     "make_executor",
     "measure",
     "parse_grid",
+    "physical_bound",
+    "physical_summary",
     "plot_sweep",
+    "read_basin",
     "read_table",
     "recovery_steps",
     "reference_task",

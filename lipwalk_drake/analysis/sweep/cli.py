@@ -8,6 +8,7 @@ from pathlib import Path
 
 from lipwalk_drake.analysis.executor import add_executor_arguments
 from lipwalk_drake.analysis.sweep.grid import GRID_KEYS, parse_grid
+from lipwalk_drake.analysis.sweep.physical import physical_summary, read_basin, summary_lines
 from lipwalk_drake.analysis.sweep.plots import plot_sweep
 from lipwalk_drake.analysis.sweep.run import run_sweep
 from lipwalk_drake.analysis.sweep.tasks import EARLY_STOP_STEPS
@@ -92,6 +93,14 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         f"{EARLY_STOP_STEPS} stances after the push are inside every target, or it falls)",
     )
     p.add_argument(
+        "--basin",
+        type=Path,
+        default=None,
+        metavar="CSV",
+        help="a lipwalk basin CSV: draw its physical bound on the heat maps and count the "
+        "pushes inside it that walk on (default: none)",
+    )
+    p.add_argument(
         "--no-plot",
         action="store_true",
         help="skip the heat maps (default: off, PNG heat maps beside the CSV)",
@@ -108,7 +117,8 @@ def main(args: argparse.Namespace) -> int:
     try:
         grid = parse_grid(args.grid)
         scenario = load_scenario(args.scenario, list(args.overrides))
-    except (ValueError, ScenarioError) as err:
+        basin = read_basin(args.basin) if args.basin is not None else None
+    except (ValueError, ScenarioError, OSError) as err:
         print(f"lipwalk sweep: {err}", file=sys.stderr)
         return 2
     out = args.out if args.out is not None else Path("out") / f"sweep_{scenario.name}.csv"
@@ -136,7 +146,10 @@ def main(args: argparse.Namespace) -> int:
         f"{out}: {len(result.rows)} cells ({result.ran} run, {result.skipped} already there), "
         f"{n_ok} survived"
     )
+    if basin is not None:
+        for line in summary_lines(physical_summary(result.rows, basin)):
+            print(f"  {line}")
     if not args.no_plot:
-        for path in plot_sweep(result.rows, result.refs, out.with_suffix("")):
+        for path in plot_sweep(result.rows, result.refs, out.with_suffix(""), basin):
             print(f"  heat map: {path}")
     return 1 if result.errors else 0

@@ -5,6 +5,9 @@ the LIP's orbit energy becomes E_push = E_pre + xdot dv + dv^2 / 2 (eq 3, instan
 forward push is within the bound while E_push <= E_max of eq (12); a backward one while the
 divergent component x + Tc (xdot + dv) stays positive (otherwise the LIP point can never reach the
 step trigger and falls back).
+
+With a ``lipwalk basin`` CSV (:mod:`.physical`) the physical bound -- the largest push a motion
+within the torque and friction limits was found to recover from -- is drawn beside it.
 """
 
 from __future__ import annotations
@@ -18,6 +21,7 @@ from matplotlib.figure import Figure
 
 from lipwalk_drake import lip, model
 from lipwalk_drake.analysis.sweep.grid import direction_angle
+from lipwalk_drake.analysis.sweep.physical import physical_bound
 
 __all__ = ["bound_magnitude", "plot_sweep", "sweep_figures"]
 
@@ -56,10 +60,13 @@ def _edges(values: np.ndarray) -> np.ndarray:
     return np.concatenate(([v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]))
 
 
-def sweep_figures(rows: Sequence[dict], refs: dict) -> dict[str, Figure]:
+def sweep_figures(
+    rows: Sequence[dict], refs: dict, basin: Sequence[dict] | None = None
+) -> dict[str, Figure]:
     """One heat map per E_des (its text as in the CSV): magnitude x phase per (direction,
-    duration, mu), the bound drawn over it. Colour: steps until the energy is back (fell: red,
-    no recovery: grey)."""
+    duration, mu), the LIP bound drawn over it and, given the rows of a ``lipwalk basin`` CSV
+    (``basin``), the physical bound. Colour: steps until the energy is back (fell: red, no
+    recovery: grey)."""
     from matplotlib.colors import ListedColormap
 
     figures: dict[str, Figure] = {}
@@ -122,10 +129,18 @@ def sweep_figures(rows: Sequence[dict], refs: dict) -> dict[str, Figure]:
                 )
             base = pr[0]["base"]
             ref = refs.get(f"{base}|e_des={e_des}|mu={mu}")
+            top = _edges(mags)[-1]
             if ref and ref.get("ok"):
                 ph, fb = bound_magnitude(ref, direction, float(duration), ref["e_max"], ref["z0"])
                 ax.plot(ph, fb, "k--", lw=1.5, label="LIP bound")
-                ax.set_ylim(_edges(mags)[0], _edges(mags)[-1])
+            if basin:
+                key = (pr[0]["scenario"], direction, duration, mu, e_des)
+                ph, fb = physical_bound(basin, *key)
+                if len(ph):
+                    ax.plot(ph, fb, "b*-", lw=1.5, label="physical bound (found)")
+                    top = max(top, 1.05 * float(np.max(fb)))
+            if ax.get_legend_handles_labels()[0]:
+                ax.set_ylim(_edges(mags)[0], top)
                 ax.set_xlim(_edges(phases)[0], _edges(phases)[-1])
                 ax.legend(loc="upper right", fontsize=8)
             ax.set_xlabel("push onset, phase of the step [-]")
@@ -142,11 +157,16 @@ def sweep_figures(rows: Sequence[dict], refs: dict) -> dict[str, Figure]:
     return figures
 
 
-def plot_sweep(rows: Sequence[dict], refs: dict, out_prefix: str | Path) -> list[Path]:
+def plot_sweep(
+    rows: Sequence[dict],
+    refs: dict,
+    out_prefix: str | Path,
+    basin: Sequence[dict] | None = None,
+) -> list[Path]:
     """Write :func:`sweep_figures` as ``<out_prefix>_edes<E>.png``; returns the files."""
     out_prefix = Path(out_prefix)
     written: list[Path] = []
-    for e_des, fig in sweep_figures(rows, refs).items():
+    for e_des, fig in sweep_figures(rows, refs, basin).items():
         path = out_prefix.with_name(f"{out_prefix.name}_edes{float(e_des):g}.png")
         fig.savefig(path, dpi=110)
         written.append(path)
