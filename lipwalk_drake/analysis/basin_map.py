@@ -369,7 +369,7 @@ def plot_map(rows: Sequence[dict], out: Path, scenarios: Sequence, after: float,
             legend.update(zip(*reversed(ax.get_legend_handles_labels())))
         fig.legend(legend.values(), legend.keys(), loc="lower center", ncol=5, fontsize=8)
         fig.suptitle(
-            "physical push basin: a recovery within torque and friction limits found "
+            "physical push basin: a recovery within torque and friction limits found\n"
             "(the bound: largest magnitude found, a lower bound)",
             fontsize=10,
         )
