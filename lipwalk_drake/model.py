@@ -129,6 +129,18 @@ def leg_foot_offset(pitch: float, hip: float, knee: float) -> tuple[float, float
     return dx, dz
 
 
+def foot_heights(q: list[float]) -> tuple[float, float]:
+    """World z of the right and left foot points [m] from positions ``q`` (7, Python floats):
+    the z column of :func:`foot_points`, the same arithmetic without the x terms or an array
+    (the fall monitor's per-step test)."""
+    z, pitch = q[Q_Z], q[Q_PITCH]
+    a1 = pitch + q[Q_RHIP]
+    rdz = -LINK_LENGTH * (math.cos(a1) + math.cos(a1 + q[Q_RKNEE]))
+    a1 = pitch + q[Q_LHIP]
+    ldz = -LINK_LENGTH * (math.cos(a1) + math.cos(a1 + q[Q_LKNEE]))
+    return z + rdz, z + ldz
+
+
 def foot_points(q: np.ndarray) -> np.ndarray:
     """World (x, z) of both foot points [m] as a (2, 2) array indexed [RIGHT/LEFT, x/z]."""
     q = q.tolist() if isinstance(q, np.ndarray) else q  # Python floats: the same arithmetic

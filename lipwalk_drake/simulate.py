@@ -86,15 +86,25 @@ class Run:
 
 
 def _fall_check(q: np.ndarray, v: np.ndarray, scenario: Scenario) -> str | None:
-    # One scalar test: a NaN or inf anywhere makes the sum non-finite (inf - inf is NaN).
-    # Python floats (sum of a list): fewer numpy calls in the 1 kHz monitor.
-    ql = q.tolist()
-    if not math.isfinite(sum(ql) + sum(v.tolist())):
+    """The fall cause (one of :data:`FALL_CAUSES`) of positions ``q`` (7) and velocities ``v``
+    (7), or None."""
+    x = q.tolist()
+    x += v.tolist()
+    return _fall_cause(x, scenario.fall.min_hip_height, scenario.fall.max_pitch)
+
+
+def _fall_cause(x: list[float], min_hip_height: float, max_pitch: float) -> str | None:
+    """:func:`_fall_check` of the plant state ``x`` = [q, v] (14 Python floats) against the
+    fall thresholds [m, rad]: the monitor's test, run once per plant step."""
+    # One scalar test: a NaN or inf anywhere makes the sums non-finite (inf - inf is NaN).
+    # Python floats: fewer numpy calls in the per-step monitor.
+    ql = x[: model.NQ]
+    if not math.isfinite(sum(ql) + sum(x[model.NQ :])):
         return "non_finite_state"
-    feet = model.foot_points(ql)
-    if ql[model.Q_Z] - min(feet[0, 1], feet[1, 1]) < scenario.fall.min_hip_height:
+    z_right, z_left = model.foot_heights(ql)
+    if ql[model.Q_Z] - min(z_right, z_left) < min_hip_height:
         return "hip_too_low"
-    if abs(ql[model.Q_PITCH]) > scenario.fall.max_pitch:
+    if abs(ql[model.Q_PITCH]) > max_pitch:
         return "torso_pitch"
     return None
 
@@ -166,14 +176,17 @@ class _Session:
         fall = self.fall
         next_draw = [0.0]
 
+        limits = (scenario.fall.min_hip_height, scenario.fall.max_pitch)
+
         def monitor(context) -> EventStatus:
-            x = plant.GetPositionsAndVelocities(plant_context)
-            cause = _fall_check(x[: model.NQ], x[model.NQ :], scenario)
             t = context.get_time()
             if bar is not None and t >= next_draw[0]:
                 next_draw[0] = t + 0.05
                 bar.update(t)
-            if cause is not None and not fall:
+            if fall:  # only the first fall is recorded: nothing more to check
+                return EventStatus.Succeeded()
+            cause = _fall_cause(plant.GetPositionsAndVelocities(plant_context).tolist(), *limits)
+            if cause is not None:
                 fall["time"] = t
                 fall["cause"] = cause
                 if scenario.fall.stop_on_fall:

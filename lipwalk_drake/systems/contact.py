@@ -2,24 +2,23 @@
 
 from __future__ import annotations
 
-import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import ContactResults, MultibodyPlant
-from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, Context, Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.primitives import Demultiplexer
 
 from lipwalk_drake.model import SHANK_BODIES
 
 
-class FootContactForceReporter(LeafSystem):
-    """Sums, for each foot, the world-frame force the ground exerts on it.
+class FootContactSums(LeafSystem):
+    """The one Python computation of :class:`FootContactForceReporter`: one output, one call
+    per plant step.
 
     Input ports:
         contact_results: the plant's ``ContactResults`` (abstract).
     Output ports:
-        foot_forces_W: [right Fx, right Fz, left Fx, left Fz] [N], world frame W, the force ON
-            the foot (Fz > 0 when the ground pushes up). Point-pair and hydroelastic contacts
-            alike; any contact that involves neither foot is counted in ``other_contacts``.
-        other_contacts: [n] number of contacts that involve a body other than the feet.
+        forces (5): [right Fx, right Fz, left Fx, left Fz] [N] (world frame, the force ON the
+            foot), then the number of contacts that involve a body other than the feet.
     """
 
     def __init__(self, plant: MultibodyPlant) -> None:
@@ -34,27 +33,14 @@ class FootContactForceReporter(LeafSystem):
         self._results_port = self.DeclareAbstractInputPort(
             "contact_results", AbstractValue.Make(ContactResults())
         )
-        self._cache = self.DeclareCacheEntry(
-            description="forces",
-            value_producer=ValueProducer(
-                allocate=lambda: AbstractValue.Make(np.zeros(5)), calc=self._calc_forces
-            ),
+        self.DeclareVectorOutputPort(
+            "forces",
+            5,
+            self._calc_forces,
             prerequisites_of_calc={self.input_port_ticket(self._results_port.get_index())},
         )
-        self.DeclareVectorOutputPort(
-            "foot_forces_W",
-            4,
-            self._calc_foot_forces,
-            prerequisites_of_calc={self._cache.ticket()},
-        )
-        self.DeclareVectorOutputPort(
-            "other_contacts",
-            1,
-            self._calc_other,
-            prerequisites_of_calc={self._cache.ticket()},
-        )
 
-    def _calc_forces(self, context: Context, out: AbstractValue) -> None:
+    def _calc_forces(self, context: Context, out: BasicVector) -> None:
         results: ContactResults = self._results_port.Eval(context)
         # right fx, right fz, left fx, left fz, other count (Python floats: the same sums)
         f = [0.0, 0.0, 0.0, 0.0, 0.0]
@@ -87,10 +73,32 @@ class FootContactForceReporter(LeafSystem):
                 f[2 * leg_n + 1] -= fz
             else:
                 f[4] += 1
-        out.set_value(np.array(f))
+        out.SetFromVector(f)
 
-    def _calc_foot_forces(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._cache.Eval(context)[:4])
 
-    def _calc_other(self, context: Context, output: BasicVector) -> None:
-        output.SetAtIndex(0, self._cache.Eval(context)[4])
+class FootContactForceReporter(Diagram):
+    """Sums, for each foot, the world-frame force the ground exerts on it.
+
+    A small diagram: :class:`FootContactSums` (one Python call per plant step) and Drake's
+    compiled ``Demultiplexer`` splitting its output into the two ports below (so that neither
+    port costs a Python call of its own).
+
+    Input ports:
+        contact_results: the plant's ``ContactResults`` (abstract).
+    Output ports:
+        foot_forces_W: [right Fx, right Fz, left Fx, left Fz] [N], world frame W, the force ON
+            the foot (Fz > 0 when the ground pushes up). Point-pair and hydroelastic contacts
+            alike; any contact that involves neither foot is counted in ``other_contacts``.
+        other_contacts: [n] number of contacts that involve a body other than the feet.
+    """
+
+    def __init__(self, plant: MultibodyPlant) -> None:
+        super().__init__()
+        builder = DiagramBuilder()
+        sums = builder.AddNamedSystem("foot_contact_sums", FootContactSums(plant))
+        split = builder.AddNamedSystem("foot_contact_split", Demultiplexer([4, 1]))
+        builder.Connect(sums.get_output_port(0), split.get_input_port(0))
+        builder.ExportInput(sums.get_input_port(0), "contact_results")
+        builder.ExportOutput(split.get_output_port(0), "foot_forces_W")
+        builder.ExportOutput(split.get_output_port(1), "other_contacts")
+        builder.BuildInto(self)
