@@ -7,7 +7,7 @@ Runs that share everything before their pushes share that part too: :func:`pause
 scenario up to just before a time and returns a :class:`Snapshot` (a clone of the whole diagram
 context: the plant's state, every system's discrete and abstract state, the parameters and the
 loggers' logs), and ``run(scenario, built=..., start=snapshot)`` continues it in the same diagram
-with the scenario's own pushes (the push source reads them from a context parameter). The log
+with the scenario's own pushes (``TorsoPushSource.set_pushes``). The log
 of a continued run is bit-identical to the same scenario run from t = 0. ``run(..., stop=f)``
 ends a run early once ``f(arrays)`` says its outcome is decided.
 """

@@ -142,8 +142,8 @@ def test_planner_outputs_the_hips_orbit_energy():
 
 
 def test_push_source_has_both_the_pushes_parameter_and_the_runtime_input():
-    """The scenario's pushes are a context parameter (set_pushes: a sweep's saved state given
-    another push) and, with runtime_input=True, a runtime force is added (live mode)."""
+    """The scenario's pushes can be replaced (set_pushes: a sweep's saved state given another
+    push) and, with runtime_input=True, a runtime force is added (live mode)."""
     from lipwalk_drake.systems.push import TorsoPushSource
 
     s = load_scenario("paper_edes05", ["output.meshcat=false"])
@@ -155,13 +155,16 @@ def test_push_source_has_both_the_pushes_parameter_and_the_runtime_input():
     context = live.CreateDefaultContext()
     port = live.GetOutputPort("push_force_W")
     context.SetTime(1.05)
-    assert list(port.Eval(context)) == [100.0, 0.0]  # unconnected input: nothing added
+    live.GetInputPort("runtime_push_W").FixValue(context, [0.0, 0.0])
+    assert list(port.Eval(context)) == [100.0, 0.0]  # a zero runtime push adds nothing
     live.GetInputPort("runtime_push_W").FixValue(context, [-30.0, 5.0])
     assert list(port.Eval(context)) == [70.0, 5.0]
     live.set_pushes(context, [Push(force_x=-40.0, force_z=0.0, start=1.0, duration=0.1)])
     assert list(port.Eval(context)) == [-70.0, 5.0]  # the parameter's push, plus the input
     context.SetTime(2.0)
     assert list(port.Eval(context)) == [-30.0, 5.0]
-    assert len(live.GetOutputPort("spatial_forces").Eval(context)) == 1
+    forces = live.GetOutputPort("spatial_forces").Eval(context)  # along world x, along z
+    assert [list(f.F_Bq_W.translational()) for f in forces] == [[-30.0, 0, 0], [0, 0, 5.0]]
+    assert all(list(f.p_BoBq_B) == [0.0, 0.0, model.TORSO_COM] for f in forces)
     with pytest.raises(ValueError):
         live.set_pushes(context, [])

@@ -1,9 +1,12 @@
-"""Horizontal pushes on the torso COM as ExternallyAppliedSpatialForce.
+"""Horizontal pushes on the torso COM as ExternallyAppliedSpatialForce, from compiled systems.
 
-The scenario's pushes are a schedule held as a numeric parameter (a sweep gives a saved state
-other pushes with ``set_pushes``); with ``runtime_input=True`` the source also adds
-whatever force its ``runtime_push_W`` input carries (e.g. the push buttons of
-:class:`lipwalk_drake.live.LiveControls`).
+The scenario's pushes are a piecewise-constant force [fx, fz](t) held by a Drake
+``TrajectorySource`` (a zero-order-hold ``PiecewisePolynomial``), turned into the plant's
+spatial forces by a Drake ``Propeller`` (one "propeller" per world axis, at the torso COM): no
+Python call per plant step. ``set_pushes`` gives a built diagram other pushes (a sweep continues
+a saved state with another push); with ``runtime_input=True`` the source also adds whatever
+force its ``runtime_push_W`` input carries (e.g. the push buttons of
+:class:`lipwalk_drake.live.LiveControls`), through a compiled ``Adder``.
 """
 
 from __future__ import annotations
@@ -12,32 +15,67 @@ from collections.abc import Sequence
 
 import numpy as np
 from pydrake.common.value import AbstractValue
-from pydrake.multibody.math import SpatialForce
-from pydrake.multibody.plant import ExternallyAppliedSpatialForce, MultibodyPlant
-from pydrake.systems.framework import BasicVector, Context, LeafSystem
+from pydrake.math import RigidTransform, RotationMatrix
+from pydrake.multibody.plant import MultibodyPlant, Propeller, PropellerInfo
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder
+from pydrake.systems.primitives import Adder, ConstantValueSource, TrajectorySource
+from pydrake.trajectories import PiecewisePolynomial
 
 from lipwalk_drake.model import TORSO_BODY, TORSO_COM
 
 # A push is active for start <= t < start + duration; the tolerance absorbs the rounding of
 # t = k * time_step so that a 0.1 s push at 1 ms lasts exactly 100 plant steps.
 _TIME_TOL = 1e-9
+# Exact permutation matrices (no rounding): the propeller's thrust axis z along world x, and z.
+_Z_TO_X = RotationMatrix(np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]))
+_Z_TO_Z = RotationMatrix()
 
 
-class TorsoPushSource(LeafSystem):
+def _flat(pushes: Sequence) -> list[tuple[float, float, float, float]]:
+    return [
+        (float(p.start), float(p.start + p.duration), float(p.force_x), float(p.force_z))
+        for p in pushes
+    ]
+
+
+def force_at(t: float, pushes: Sequence[tuple[float, float, float, float]]) -> tuple[float, float]:
+    """Total push force [fx, fz] in N at time t [s] of ``pushes``, (start, end, fx, fz) tuples
+    [s, s, N, N]: the sum over the pushes with start <= t < end (to 1e-9 s)."""
+    fx = fz = 0.0
+    for t0, t1, px, pz in pushes:
+        if t0 - _TIME_TOL <= t < t1 - _TIME_TOL:
+            fx += px
+            fz += pz
+    return fx, fz
+
+
+def push_profile(pushes: Sequence[tuple[float, float, float, float]]) -> PiecewisePolynomial:
+    """The zero-order hold [fx, fz](t) [N] of ``pushes`` ((start, end, fx, fz) tuples [s, s, N,
+    N]): each segment holds :func:`force_at` of its first instant, so the trajectory equals
+    :func:`force_at` at every t (zero before the first push and after the last)."""
+    edges = sorted({e for t0, t1, _, _ in pushes for e in (t0 - _TIME_TOL, t1 - _TIME_TOL)})
+    if not edges:
+        return PiecewisePolynomial(np.zeros((2, 1)))  # no push: zero at every time
+    breaks = [edges[0] - 1.0, *edges, edges[-1] + 1.0]
+    values = [force_at(b, pushes) for b in breaks]
+    return PiecewisePolynomial.ZeroOrderHold(breaks, np.array(values, dtype=float).T)
+
+
+class TorsoPushSource(Diagram):
     """Applies the scenario's pushes at the torso COM (0.1 m above the hip, Table 1).
 
     Each push is a constant world-frame force [fx, fz] in N over [start, start + duration) s.
-    The pushes are a numeric parameter of the context, [start, end, fx, fz] per push (default:
-    the constructor's), so one diagram serves runs that differ only in their pushes
-    (:meth:`set_pushes`; a sweep continues a saved state with another push).
+    Compiled parts only (``TrajectorySource``, ``Propeller``, ``Adder``): no Python call per
+    step. :meth:`set_pushes` replaces the pushes (as many as the constructor's).
 
     Input port (only with ``runtime_input=True``):
         runtime_push_W (2): a further world-frame force [fx, fz] [N] added to the scheduled
-            pushes while it is non-zero (unconnected: nothing added).
+            pushes (connect it, or fix it to zeros).
 
     Output ports:
         spatial_forces: list of ExternallyAppliedSpatialForce for the plant's
-            ``applied_spatial_force`` input.
+            ``applied_spatial_force`` input: two, at the torso COM, along world x (fx) and
+            world z (fz); zero forces when no push acts.
         push_force_W: [fx, fz] [N] currently applied (for logs and plots), the runtime push
             included.
     """
@@ -46,81 +84,58 @@ class TorsoPushSource(LeafSystem):
         self, plant: MultibodyPlant, pushes: Sequence, *, runtime_input: bool = False
     ) -> None:
         super().__init__()
-        self._pushes = [
-            (float(p.start), float(p.start + p.duration), float(p.force_x), float(p.force_z))
-            for p in pushes
-        ]
-        self._param = self.DeclareNumericParameter(  # its index
-            BasicVector(np.array(self._pushes, dtype=float).reshape(-1))
+        self._pushes = _flat(pushes)
+        builder = DiagramBuilder()
+        self._schedule = builder.AddNamedSystem(
+            "push_schedule", TrajectorySource(push_profile(self._pushes))
         )
-        self._body_index = plant.GetBodyByName(TORSO_BODY).index()
-        self._runtime = None
-        prerequisites = {self.time_ticket(), self.all_parameters_ticket()}
+        force = self._schedule.get_output_port()
         if runtime_input:
-            self._runtime = self.DeclareVectorInputPort("runtime_push_W", 2)
-            prerequisites.add(self.all_input_ports_ticket())
-        self.DeclareAbstractOutputPort(
-            "spatial_forces",
-            lambda: AbstractValue.Make([ExternallyAppliedSpatialForce()]),
-            self._calc_spatial,
-            prerequisites_of_calc=prerequisites,
+            adder = builder.AddNamedSystem("push_runtime_sum", Adder(2, 2))
+            builder.Connect(force, adder.get_input_port(0))
+            builder.ExportInput(adder.get_input_port(1), "runtime_push_W")
+            force = adder.get_output_port()
+        torso = plant.GetBodyByName(TORSO_BODY).index()
+        p_com = np.array([0.0, 0.0, TORSO_COM])
+        # The Propeller turns its command into a force along its z axis rotated by the body's
+        # pose; with the identity pose it is R_BP z: world x for the first, world z for the
+        # second, applied at the torso COM.
+        thrusters = builder.AddNamedSystem(
+            "push_forces",
+            Propeller(
+                [
+                    PropellerInfo(torso, RigidTransform(_Z_TO_X, p_com)),
+                    PropellerInfo(torso, RigidTransform(_Z_TO_Z, p_com)),
+                ]
+            ),
         )
-        self.DeclareVectorOutputPort(
-            "push_force_W", 2, self._calc_vector, prerequisites_of_calc=prerequisites
+        poses = builder.AddNamedSystem(
+            "push_frame",
+            ConstantValueSource(AbstractValue.Make([RigidTransform()] * plant.num_bodies())),
         )
+        builder.Connect(force, thrusters.get_command_input_port())
+        builder.Connect(poses.get_output_port(), thrusters.get_body_poses_input_port())
+        builder.ExportOutput(thrusters.get_spatial_forces_output_port(), "spatial_forces")
+        builder.ExportOutput(force, "push_force_W")
+        builder.BuildInto(self)
 
     def force_at(self, t: float, pushes=None) -> tuple[float, float]:
-        """Total push force [fx, fz] in N at time t [s] (of the constructor's pushes, or of
+        """Total push force [fx, fz] in N at time t [s] (of the current pushes, or of
         ``pushes``: (start, end, fx, fz) tuples)."""
-        fx = fz = 0.0
-        for t0, t1, px, pz in self._pushes if pushes is None else pushes:
-            if t0 - _TIME_TOL <= t < t1 - _TIME_TOL:
-                fx += px
-                fz += pz
-        return fx, fz
+        return force_at(t, self._pushes if pushes is None else pushes)
 
     def set_pushes(self, context: Context, pushes: Sequence) -> None:
-        """Give ``context`` (this system's) other pushes, as many as the constructor's."""
-        flat = [
-            x
-            for p in pushes
-            for x in (
-                float(p.start),
-                float(p.start + p.duration),
-                float(p.force_x),
-                float(p.force_z),
-            )
-        ]
-        param = context.get_mutable_numeric_parameter(self._param)
-        if len(flat) != param.size():
+        """Give this system other pushes, as many as the constructor's, and mark ``context``'s
+        (this system's) cached values out of date.
+
+        The pushes belong to the system (its ``TrajectorySource``), not to ``context``: every
+        context of the diagram sees them; set them before each run that uses it.
+        """
+        flat = _flat(pushes)
+        if len(flat) != len(self._pushes):
             raise ValueError(
-                f"{len(pushes)} pushes for a push source built with {param.size() // 4}"
+                f"{len(pushes)} pushes for a push source built with {len(self._pushes)}"
             )
-        param.SetFromVector(np.array(flat, dtype=float))
-
-    def _pushes_of(self, context: Context) -> list:
-        p = context.get_numeric_parameter(self._param).value().tolist()
-        return [p[i : i + 4] for i in range(0, len(p), 4)]
-
-    def _force(self, context: Context) -> tuple[float, float]:
-        """The context's scheduled pushes at its time, plus the runtime input if there is one."""
-        fx, fz = self.force_at(context.get_time(), self._pushes_of(context))
-        if self._runtime is not None and self._runtime.HasValue(context):
-            extra = self._runtime.Eval(context)
-            fx += float(extra[0])
-            fz += float(extra[1])
-        return fx, fz
-
-    def _calc_spatial(self, context: Context, output: AbstractValue) -> None:
-        fx, fz = self._force(context)
-        if fx == 0.0 and fz == 0.0:
-            output.set_value([])  # no push now: nothing to apply (the common, cheap case)
-            return
-        push = ExternallyAppliedSpatialForce()
-        push.body_index = self._body_index
-        push.p_BoBq_B = np.array([0.0, 0.0, TORSO_COM])
-        push.F_Bq_W = SpatialForce(np.zeros(3), np.array([fx, 0.0, fz]))
-        output.set_value([push])
-
-    def _calc_vector(self, context: Context, output: BasicVector) -> None:
-        output.SetFromVector(self._force(context))
+        self._pushes = flat
+        self._schedule.UpdateTrajectory(push_profile(flat))
+        context.SetAllCacheEntriesOutOfDate()
