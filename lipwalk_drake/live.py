@@ -114,6 +114,15 @@ class LiveControls(LeafSystem):
         self._meshcat = meshcat
         self._force = float(push_force)
         self._duration = float(push_duration)
+        if abs(self._duration / period - round(self._duration / period)) > 1e-6:
+            raise ValueError(
+                f"push_duration = {push_duration!r} s must be a whole number of poll periods "
+                f"({period:g} s): the push starts and ends at a poll"
+            )
+        # A server used before (a notebook cell run again) may still hold this page's controls.
+        meshcat.DeleteSlider(SLIDER, strict=False)
+        for name in BUTTONS:
+            meshcat.DeleteButton(name, strict=False)
         lo, hi = e_range
         meshcat.AddSlider(
             SLIDER,
@@ -140,7 +149,7 @@ class LiveControls(LeafSystem):
             "push_force_W",
             2,
             self._calc_push,
-            prerequisites_of_calc={self.time_ticket(), self.discrete_state_ticket(self._xd)},
+            prerequisites_of_calc={self.discrete_state_ticket(self._xd)},
         )
 
     def _read_counts(self, context: Context, xd: DiscreteValues) -> EventStatus:
@@ -160,9 +169,12 @@ class LiveControls(LeafSystem):
         x.SetAtIndex(_E, mc.GetSliderValue(SLIDER))
         fwd = mc.GetButtonClicks(PUSH_FORWARD)
         bwd = mc.GetButtonClicks(PUSH_BACKWARD)
+        t = context.get_time()
         if fwd > old[_FWD] or bwd > old[_BWD]:
-            x.SetAtIndex(_START, context.get_time())
+            x.SetAtIndex(_START, t)
             x.SetAtIndex(_FX, self._force if fwd > old[_FWD] else -self._force)
+        elif t >= old[_START] + self._duration - _TIME_TOL:  # the push is over
+            x.SetAtIndex(_FX, 0.0)
         x.SetAtIndex(_FWD, fwd)
         x.SetAtIndex(_BWD, bwd)
         return EventStatus.Succeeded()
@@ -171,10 +183,8 @@ class LiveControls(LeafSystem):
         out.SetAtIndex(0, context.get_discrete_state(self._xd).GetAtIndex(_E))
 
     def _calc_push(self, context: Context, out: BasicVector) -> None:
-        x = context.get_discrete_state(self._xd).get_value()
-        t = context.get_time()
-        active = x[_START] - _TIME_TOL <= t < x[_START] + self._duration - _TIME_TOL
-        out.SetFromVector([x[_FX] if active else 0.0, 0.0])
+        # From the discrete state alone (set and cleared at the polls): no call per plant step.
+        out.SetFromVector([context.get_discrete_state(self._xd).GetAtIndex(_FX), 0.0])
 
 
 @dc.dataclass
@@ -215,7 +225,11 @@ class LiveSession:
         """Simulate up to time ``t`` [s] (stops early at a fall). Returns False on a fall."""
         if self.fell is not None:
             return False
-        status = self.simulator.AdvanceTo(t)
+        try:
+            status = self.simulator.AdvanceTo(t)
+        except RuntimeError:  # a solver failure: a numerical fault, a fall as in simulate.run
+            self.fell = (self.time, "non_finite_state")
+            return False
         if status.reason() == status.ReturnReason.kReachedTerminationCondition:
             return False
         self._trim_log()
@@ -387,14 +401,17 @@ def start_live(
         url=meshcat.web_url(),
         keep_log=keep_log,
     )
-    from lipwalk_drake.simulate import _fall_check
+    from lipwalk_drake.simulate import _fall_cause
 
     plant = built.plant
+    plant_context = plant.GetMyContextFromRoot(simulator.get_context())  # reset keeps it
+    limits = (scenario.fall.min_hip_height, scenario.fall.max_pitch)
 
     def monitor(context) -> EventStatus:
-        x = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(context))
-        cause = _fall_check(x[: model.NQ], x[model.NQ :], scenario)
-        if cause is not None and session.fell is None:
+        if session.fell is not None:
+            return EventStatus.Succeeded()
+        cause = _fall_cause(plant.GetPositionsAndVelocities(plant_context).tolist(), *limits)
+        if cause is not None:
             session.fell = (context.get_time(), cause)
             return EventStatus.ReachedTermination(None, f"fall: {cause}")
         return EventStatus.Succeeded()
@@ -423,7 +440,8 @@ def live(
     """Walk ``scenario`` live in Meshcat until Stop, Ctrl-C / interrupt, or ``duration`` s.
 
     Prints the URL to open and what the controls do, then runs (see :class:`LiveSession`).
-    Returns the session: ``session.log()`` holds the last ``keep_log`` s of the walk.
+    Returns the session: ``session.log()`` holds the walk since the start, the last reset or
+    the last trim of the logs (at most ``keep_log`` s).
     """
     session = start_live(
         scenario,
@@ -443,8 +461,7 @@ def live(
         + ("" if duration is None else f"; ends by itself at t = {duration:g} s")
     )
     try:
-        if hasattr(sys.stdout, "flush"):
-            sys.stdout.flush()
+        sys.stdout.flush()
     except KeyboardInterrupt:  # Ctrl-C as soon as the URL is shown: a stop before the walk
         say(f"stopped at t = {session.time:.2f} s")
         return session

@@ -85,17 +85,10 @@ class Run:
         }
 
 
-def _fall_check(q: np.ndarray, v: np.ndarray, scenario: Scenario) -> str | None:
-    """The fall cause (one of :data:`FALL_CAUSES`) of positions ``q`` (7) and velocities ``v``
-    (7), or None."""
-    x = q.tolist()
-    x += v.tolist()
-    return _fall_cause(x, scenario.fall.min_hip_height, scenario.fall.max_pitch)
-
-
 def _fall_cause(x: list[float], min_hip_height: float, max_pitch: float) -> str | None:
-    """:func:`_fall_check` of the plant state ``x`` = [q, v] (14 Python floats) against the
-    fall thresholds [m, rad]: the monitor's test, run once per plant step."""
+    """The fall cause (one of :data:`FALL_CAUSES`), or None, of the plant state ``x`` = [q, v]
+    (14 Python floats) against the fall thresholds [m, rad]: the monitor's test, run once per
+    plant step."""
     # One scalar test: a NaN or inf anywhere makes the sums non-finite (inf - inf is NaN).
     # Python floats: fewer numpy calls in the per-step monitor.
     ql = x[: model.NQ]

@@ -168,3 +168,20 @@ def test_push_source_has_both_the_pushes_parameter_and_the_runtime_input():
     assert all(list(f.p_BoBq_B) == [0.0, 0.0, model.TORSO_COM] for f in forces)
     with pytest.raises(ValueError):
         live.set_pushes(context, [])
+
+
+def test_push_schedule_equals_the_pushes_on_every_step_also_back_to_back():
+    """Pushes meeting end to start (0.7 + 0.1 is a rounding short of 0.8) and overlapping: the
+    compiled schedule equals the sum of the pushes active at every 1 ms step."""
+    from lipwalk_drake.systems.push import force_at, push_profile
+
+    pushes = [(0.7, 0.7 + 0.1, 50.0, 0.0), (0.8, 0.9, -30.0, 5.0), (0.85, 0.95, 10.0, 0.0)]
+    profile = push_profile(pushes)
+    for k in range(600, 1000):
+        t = k * 1e-3
+        assert list(profile.value(t)[:, 0]) == list(force_at(t, pushes)), t
+    # by hand: one push, then the second alone, then the second and third together
+    assert list(profile.value(0.75)[:, 0]) == [50.0, 0.0]
+    assert list(profile.value(0.8)[:, 0]) == [-30.0, 5.0]
+    assert list(profile.value(0.87)[:, 0]) == [-20.0, 5.0]
+    assert list(profile.value(0.96)[:, 0]) == [0.0, 0.0]

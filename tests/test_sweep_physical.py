@@ -131,3 +131,22 @@ def test_sweep_cli_refuses_a_missing_basin_file(tmp_path, capsys):
     assert args.basin == tmp_path / "none.csv"
     assert cli.main(args) == 2
     assert "none.csv" in capsys.readouterr().err
+
+
+def test_a_phase_where_nothing_was_recovered_bounds_no_cell_next_to_it():
+    """Phases 0 and 1 recovered 200 N, phase 0.5 nothing: no bound is known between 0 and 1,
+    so no cell there is judged (not a straight line from 200 to 200 N across it)."""
+    basin = [
+        _basin_row(0.0, 200, "recovered"),
+        _basin_row(0.5, 100, "not_found"),
+        _basin_row(1.0, 200, "recovered"),
+    ]
+    ph, fb = phys.physical_bound(basin, "s", "forward", "0.1", "0.4", "0.5")
+    assert list(ph) == [0.0, 0.5, 1.0]
+    assert fb[0] == 200.0 and np.isnan(fb[1]) and fb[2] == 200.0
+    b = (ph, fb)
+    assert phys.within_physical(b, 0.0, 150.0) is True  # at a recovered phase
+    assert phys.within_physical(b, 1.0, 250.0) is False
+    assert phys.within_physical(b, 0.25, 50.0) is None  # beside the empty phase
+    assert phys.within_physical(b, 0.5, 50.0) is None
+    assert phys.within_physical(b, 0.75, 50.0) is None

@@ -94,6 +94,7 @@ from lipwalk_drake.analysis.basin_model import (
     swing_rel_stance,
     terminal_values,
 )
+from lipwalk_drake.analysis.measures import FZ_LOADED
 
 __all__ = [
     "BasinLimits",
@@ -368,23 +369,23 @@ def solve_recovery(
     best: Recovery | None = None
     for gname, guess in guesses:
         for sname in solvers:
-            mesh, motion = disc, None
+            mesh, found = disc, None  # found: the last (motion, check, mesh) the solver gave
             for level in range(refine + 1):
-                start = guess if motion is None else motion
+                start = guess if found is None else found[0]
                 motion, note = _attempt(
                     pre, rng, direction, duration, lim, mesh, start, sname, iterations, tol,
                     maximize,
                 )  # fmt: skip
                 attempts.append(f"{gname}/{sname}/{mesh.counts()}: {note}")
-                if motion is None:
+                if motion is None:  # a refinement that finds nothing keeps the coarse motion
                     break
-                check = check_motion(motion, lim, direction)
-                if check["accurate"] or level == refine:
+                found = (motion, check_motion(motion, lim, direction), mesh)
+                if found[1]["accurate"] or level == refine:
                     break
                 mesh = mesh.refined()
-            if motion is None:
+            if found is None:
                 continue
-            rec = _recovery(motion, check, lim, gname, sname, mesh)
+            rec = _recovery(*found[:2], lim, gname, sname, found[2])
             if best is None or _better(rec, best, maximize):
                 best = rec
             if best.recovered and not maximize:
@@ -409,9 +410,15 @@ def _recovery(
 ) -> Recovery:
     last = motion.segments[-1]
     e_end = float(terminal_values(np.r_[last.qe[-1], last.qd[-1]], last.stance, lim.z0)[2])
+    # |F_x| / (mu F_z) at the knots where the foot is loaded (near lift-off the ratio means
+    # nothing), not capped: above 1 is outside the cone.
     fr = max(
-        float(np.max(np.abs(s.lam[:, 0]) / np.maximum(lim.mu * s.lam[:, 1], 1e-9)))
-        for s in motion.segments
+        (
+            float(np.max(np.abs(s.lam[ok, 0]) / (lim.mu * s.lam[ok, 1])))
+            for s in motion.segments
+            if (ok := s.lam[:, 1] >= FZ_LOADED).any()
+        ),
+        default=0.0,
     )
     tu = max(float(np.max(np.abs(s.u))) for s in motion.segments) / lim.torque_limit
     return Recovery(
@@ -422,7 +429,7 @@ def _recovery(
         motion.push,
         e_end,
         tuple(s.duration for s in motion.segments),
-        min(fr, 1.0),
+        fr,
         tu,
         check,
         mesh.counts(),

@@ -43,7 +43,7 @@ __all__ = [
     "touchdowns",
 ]
 
-G = 9.81
+G = lip.GRAVITY
 
 
 def leg_angles(dx: float, dz: float) -> tuple[float, float]:

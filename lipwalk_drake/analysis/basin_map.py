@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import hashlib
 import math
 import sys
 import time
@@ -169,12 +170,27 @@ def _row(sc, lim, duration, direction, phase, onset, kind, rec) -> dict:
     }
 
 
+def _ref_path(out: Path, sc, after: float) -> Path:
+    """The reference walk's cache: named by the scenario as run (its overrides included) and
+    the time after which the pushed step is taken, so a changed scenario is walked again."""
+    from lipwalk_drake.scenario import dump_scenario
+
+    h = hashlib.sha1(f"{dump_scenario(sc)}|{after!r}".encode()).hexdigest()[:10]
+    return out / f"ref_{sc.name}_{h}.npz"
+
+
 def _fmt(v) -> str:
     return f"{v:.6g}" if isinstance(v, float) else str(v)
 
 
 def _key(r: dict) -> tuple:
-    return (r["scenario"], int(r["impacts"]), r["direction"], round(float(r["phase"]), 9))
+    """A phase column: scenario, landing model, direction, phase, and the settings its rows
+    depend on (E_des, mu, push duration, as written; rows of older CSVs without them match
+    nothing and are solved again)."""
+    return (
+        r["scenario"], int(r["impacts"]), r["direction"], round(float(r["phase"]), 9),
+        r.get("e_des"), r.get("mu"), r.get("duration"),
+    )  # fmt: skip
 
 
 def run_map(
@@ -216,13 +232,14 @@ def run_map(
         w = csv.DictWriter(fh, fieldnames=COLUMNS)
         for sc in scenarios:
             lim = limits_for(sc, impacts)
-            arrays = reference_arrays(sc, after, out / f"ref_{sc.name}.npz")
+            arrays = reference_arrays(sc, after, _ref_path(out, sc, after))
             t0, t1 = pushed_step(arrays, after)
+            settings = (_fmt(float(sc.planner.e_des)), _fmt(float(lim.mu)), _fmt(float(duration)))
             for direction in directions:
                 sign = DIRECTIONS[direction]
                 before: dict[float, object] = {}  # the previous phase's motions, by magnitude
                 for phase in phases:
-                    k = (sc.name, int(impacts), direction, round(float(phase), 9))
+                    k = (sc.name, int(impacts), direction, round(float(phase), 9), *settings)
                     if complete(kept.get(k, [])):
                         rows += kept[k]
                         before = {}
@@ -246,7 +263,7 @@ def run_map(
                     fh.flush()
                     before = {m: r.motion for m, r in recs.items() if r.recovered}
                     if bound and best is not None:
-                        rec = _bound(pre, sign, duration, lim, disc, best, arrays)
+                        rec = _bound(pre, sign, duration, lim, disc, best, arrays, solvers)
                         rows.append(_row(sc, lim, duration, direction, phase, pre.t, "max", rec))
                         w.writerow({c: _fmt(v) for c, v in rows[-1].items()})
                         fh.flush()
@@ -286,7 +303,7 @@ def _column(pre, arrays, mags, sign, duration, lim, disc, before: dict, solvers)
         if recs[mag].recovered or not above:
             continue
         rec = solve_recovery(
-            pre, mag, sign, duration, lim, disc, [("larger push", above[0].motion)]
+            pre, mag, sign, duration, lim, disc, [("larger push", above[0].motion)], solvers
         )
         first = recs[mag]
         keep = rec if rec.recovered else first
@@ -296,7 +313,7 @@ def _column(pre, arrays, mags, sign, duration, lim, disc, before: dict, solvers)
     return recs
 
 
-def _bound(pre, sign, duration, lim, disc, best, arrays):
+def _bound(pre, sign, duration, lim, disc, best, arrays, solvers):
     """The largest magnitude found: maximized on the coarse mesh from the best recovered motion,
     then confirmed on the refined mesh (:func:`solve_recovery`); when the confirmation fails,
     bisected between the best recovered magnitude and that maximum (3 solves, each from the
@@ -308,14 +325,14 @@ def _bound(pre, sign, duration, lim, disc, best, arrays):
     lo = best
     if hi > best.push + 1.0:
         g = [("max", m.motion), ("best", best.motion)]
-        rec = solve_recovery(pre, hi, sign, duration, lim, disc, g, refine=1)
+        rec = solve_recovery(pre, hi, sign, duration, lim, disc, g, solvers, refine=1)
         if rec.recovered:
             lo = rec
         else:
             for _ in range(3):
                 mid = 0.5 * (lo.push + hi)
                 g = [("bisection", lo.motion), ("max", m.motion)]
-                rec = solve_recovery(pre, mid, sign, duration, lim, disc, g)
+                rec = solve_recovery(pre, mid, sign, duration, lim, disc, g, solvers)
                 lo, hi = (rec, hi) if rec.recovered else (lo, mid)
     lo.wall_time = time.perf_counter() - t
     return lo
@@ -340,7 +357,7 @@ def plot_map(rows: Sequence[dict], out: Path, scenarios: Sequence, after: float,
         if not dirs:
             continue
         fig, axs = plt.subplots(1, len(dirs), figsize=(5.2 * len(dirs), 4.6), squeeze=False)
-        arrays = reference_arrays(sc, after, out / f"ref_{sc.name}.npz")
+        arrays = reference_arrays(sc, after, _ref_path(out, sc, after))
         for ax, direction in zip(axs[0], dirs):
             dr = [r for r in sr if r["direction"] == direction]
             for status, (mk, col) in style.items():

@@ -26,7 +26,8 @@ from pydrake.autodiffutils import AutoDiffXd
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import MultibodyForces, MultibodyForces_
 
-from lipwalk_drake import model
+from lipwalk_drake import lip, model
+from lipwalk_drake.analysis.measures import FZ_LOADED  # near lift-off |F_x| / F_z means nothing
 from lipwalk_drake.dynamics import PAPER_TO_PLANT, PinnedStanceDynamics
 
 __all__ = [
@@ -47,7 +48,7 @@ __all__ = [
 ]
 
 L = model.LINK_LENGTH
-G = 9.81
+G = lip.GRAVITY
 M_TOT = model.TOTAL_MASS
 #: (hip, knee) index of each leg in q_e = [knee_r, hip_r, hip_l, knee_l, theta].
 LEG_E = ((1, 0), (2, 3))
@@ -57,9 +58,6 @@ KNEES_E = (0, 3)
 # dynamics residual [N or N m].
 A_S, LAM_S, IMP_S, F_S, RES_S = 10.0, M_TOT * G, 10.0, 100.0, 100.0
 NSEG = 4
-#: Normal force [N] above which the integrated check's friction ratio is taken (as in
-#: :data:`lipwalk_drake.analysis.measures.FZ_LOADED`: near lift-off |F_x| / F_z means nothing).
-FZ_LOADED = 20.0
 
 
 @dc.dataclass(frozen=True)

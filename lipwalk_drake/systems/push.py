@@ -11,6 +11,7 @@ force its ``runtime_push_W`` input carries (e.g. the push buttons of
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
@@ -26,6 +27,8 @@ from lipwalk_drake.model import TORSO_BODY, TORSO_COM
 # A push is active for start <= t < start + duration; the tolerance absorbs the rounding of
 # t = k * time_step so that a 0.1 s push at 1 ms lasts exactly 100 plant steps.
 _TIME_TOL = 1e-9
+# Push edges closer than this are one break of the schedule [s] (far below _TIME_TOL).
+_MERGE = 1e-12
 # Exact permutation matrices (no rounding): the propeller's thrust axis z along world x, and z.
 _Z_TO_X = RotationMatrix(np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]))
 _Z_TO_Z = RotationMatrix()
@@ -53,7 +56,11 @@ def push_profile(pushes: Sequence[tuple[float, float, float, float]]) -> Piecewi
     """The zero-order hold [fx, fz](t) [N] of ``pushes`` ((start, end, fx, fz) tuples [s, s, N,
     N]): each segment holds :func:`force_at` of its first instant, so the trajectory equals
     :func:`force_at` at every t (zero before the first push and after the last)."""
-    edges = sorted({e for t0, t1, _, _ in pushes for e in (t0 - _TIME_TOL, t1 - _TIME_TOL)})
+    raw = sorted({e for t0, t1, _, _ in pushes for e in (t0 - _TIME_TOL, t1 - _TIME_TOL)})
+    # One push ending where the next starts gives edges a rounding apart (0.7 + 0.1 vs 0.8),
+    # closer than a zero-order hold's breaks may be: keep the last of each such group (its
+    # value is the one after both changes; no step time lies within 1e-12 s of an edge).
+    edges = [e for e, nxt in zip(raw, [*raw[1:], math.inf]) if nxt - e > _MERGE]
     if not edges:
         return PiecewisePolynomial(np.zeros((2, 1)))  # no push: zero at every time
     breaks = [edges[0] - 1.0, *edges, edges[-1] + 1.0]

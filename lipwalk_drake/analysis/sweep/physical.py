@@ -33,7 +33,6 @@ __all__ = [
 
 #: Columns a basin CSV must have; e_des, mu and duration are matched when present.
 REQUIRED = ("scenario", "direction", "phase", "magnitude", "status")
-OPTIONAL = ("e_des", "mu", "duration")
 
 
 def read_basin(path: str | Path) -> list[dict]:
@@ -67,7 +66,8 @@ def physical_bound(
 ) -> tuple[np.ndarray, np.ndarray]:
     """(phases, bound [N]): the largest recovered magnitude per basin phase for this sweep
     panel; empty arrays when the basin has no row for it. A phase none of whose pushes was
-    recovered is left out."""
+    recovered has bound NaN (nothing shown there: :func:`within_physical` judges no cell next
+    to it)."""
     want = {"duration": duration, "mu": mu, "e_des": e_des}
     edge: dict[float, float] = {}
     for r in basin:
@@ -75,18 +75,26 @@ def physical_bound(
             continue
         if not all(_same(r.get(k), v) for k, v in want.items()):
             continue
+        ph = round(float(r["phase"]), 9)
+        best = edge.get(ph, math.nan)
         if r["status"] == "recovered":
-            ph = round(float(r["phase"]), 9)
-            edge[ph] = max(edge.get(ph, -math.inf), float(r["magnitude"]))
+            m = float(r["magnitude"])
+            best = m if math.isnan(best) else max(best, m)
+        edge[ph] = best
     ph = np.array(sorted(edge), dtype=float)
     return ph, np.array([edge[p] for p in ph], dtype=float)
 
 
 def within_physical(bound: tuple[np.ndarray, np.ndarray], phase: float, magnitude: float):
     """True / False: ``magnitude`` [N] at ``phase`` is inside / outside the bound (linear in
-    phase between the basin's phases); None when the phase is outside their range."""
+    phase between the basin's phases); None when the phase is outside their range or next to a
+    phase where nothing was recovered (no bound known there)."""
     ph, fb = bound
     if len(ph) == 0 or phase < ph[0] - 1e-9 or phase > ph[-1] + 1e-9:
+        return None
+    i = min(int(np.searchsorted(ph, phase - 1e-9)), len(ph) - 1)  # first basin phase >= it
+    near = fb[i] if abs(ph[i] - phase) <= 1e-9 else fb[i - 1 : i + 1]  # it, or the two around
+    if np.isnan(near).any():
         return None
     return bool(magnitude <= float(np.interp(phase, ph, fb)) + 1e-9)
 

@@ -138,7 +138,8 @@ def sweep_figures(
                 ph, fb = physical_bound(basin, *key)
                 if len(ph):
                     ax.plot(ph, fb, "b*-", lw=1.5, label="physical bound (found)")
-                    top = max(top, 1.05 * float(np.max(fb)))
+                    if not np.isnan(fb).all():
+                        top = max(top, 1.05 * float(np.nanmax(fb)))
             if ax.get_legend_handles_labels()[0]:
                 ax.set_ylim(_edges(mags)[0], top)
                 ax.set_xlim(_edges(phases)[0], _edges(phases)[-1])
