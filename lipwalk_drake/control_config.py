@@ -33,8 +33,17 @@ class PlannerConfig:
     # E_max(X = 0.15 m, T_min, 0.75 m) = 0.67 J/kg then admits the paper's E_des = 0.5
     # (T_min = 0.3 s would give E_max = 0.45 < 0.5).
     t_min: float = 0.25
-    # Step trigger X = trigger_ratio * mu * y0 [m] (eq 11; the paper's ratio is 0.5). Used with
-    # lip_point = "hip" (the paper's planner).
+    # Friction the plan counts on [-]: the planner's trigger X (eq 11), its clamps (eq 18), the
+    # E_max of eq 12 and the controller's friction limit use mu_plan = min(contact.mu, mu_design).
+    # Friction bounds a step (eq 10: |x| < mu y0), it does not set its length: above mu_design
+    # the step is set by the swing leg's reach and time, and a floor with more friction leaves
+    # the gait as it is and only adds margin (|Fx|/(mu Fz) falls as mu_design / mu). 0.4: the mu
+    # the trigger ratios, clamps and gains below were designed and validated at (at 0.45 and
+    # 0.35 without this bound, 3 of the 8 paper cases walk; the longest step 1.6 X of the paper's
+    # planner leaves the leg's 0.278 m reach at mu = 0.46). Below 0.4 the steps shrink with mu.
+    mu_design: float = 0.4
+    # Step trigger X = trigger_ratio * mu_plan * y0 [m] (eq 11; the paper's ratio is 0.5). Used
+    # with lip_point = "hip" (the paper's planner).
     trigger_ratio: float = 0.5
     # Clamps of eq (18) on L_des as multiples of X (paper 0.6 and 1.6), lip_point = "hip".
     step_min_ratio: float = 0.6
@@ -50,7 +59,7 @@ class PlannerConfig:
     # vertical task when controller.height_task = "com". 0.61 m: the COM height over the stance
     # foot point at Table 2, where the hip stands at H = 0.75 m.
     com_height: float = 0.61
-    # Step trigger of the COM LIP, X = ratio * mu * z0 [m] [paper: 0.5 * mu * y0], the ratio
+    # Step trigger of the COM LIP, X = ratio * mu_plan * z0 [m] [paper: 0.5 * mu * y0], the ratio
     # scheduled linearly on the scenario's energy target max(e_des, e_floor): from
     # com_trigger_ratio_slow at e_floor to com_trigger_ratio at trigger_schedule_energy and
     # above (fixed for a run: a change of the desired_orbit_energy input keeps X). A slower
@@ -249,3 +258,9 @@ class ControllerConfig:
     # transfer_qp [-] (larger: kept closer to the command). Posture rows stiff, the horizontal
     # swing gives way first, then the swing height.
     qp_weights: list[float] = dc.field(default_factory=lambda: [100.0, 100.0, 1.0, 10.0])
+
+
+def planning_mu(mu: float, planner: PlannerConfig) -> float:
+    """The friction coefficient the plan and the controller count on, min(mu, mu_design) [-]
+    (``mu``: the floor's, ``contact.mu``); see ``PlannerConfig.mu_design``."""
+    return min(float(mu), float(planner.mu_design))

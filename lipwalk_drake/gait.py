@@ -13,6 +13,7 @@ from __future__ import annotations
 import dataclasses as dc
 import math
 
+from lipwalk_drake.control_config import planning_mu
 from lipwalk_drake.lip import GRAVITY
 
 PAPER = "paper"
@@ -84,7 +85,7 @@ def resolve(scenario) -> Gait:
         ValueError: on an unknown option value or a longest step beyond the leg's reach.
     """
     pl, sw, ct = scenario.planner, scenario.swing, scenario.controller
-    mu = scenario.contact.mu
+    mu = planning_mu(scenario.contact.mu, pl)
     if ct.mode not in (PAPER, COMPLETED):
         raise ValueError(f"controller.mode = {ct.mode!r}: one of 'paper', 'completed'")
     paper = ct.mode == PAPER

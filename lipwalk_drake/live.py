@@ -74,9 +74,10 @@ def e_des_range(scenario: Scenario) -> tuple[float, float]:
     """
     from lipwalk_drake import lip
     from lipwalk_drake.analysis.measures import e_max_of
+    from lipwalk_drake.control_config import planning_mu
 
     pl = scenario.planner
-    x_hip = lip.step_trigger(scenario.contact.mu, pl.height, pl.trigger_ratio)
+    x_hip = lip.step_trigger(planning_mu(scenario.contact.mu, pl), pl.height, pl.trigger_ratio)
     bound = min(lip.e_max(x_hip, pl.t_min, pl.height), e_max_of(scenario))
     return 0.0, float(bound)
 

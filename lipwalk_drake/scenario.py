@@ -14,7 +14,12 @@ from pathlib import Path
 
 from pydrake.common.yaml import yaml_dump_typed, yaml_load_data, yaml_load_typed
 
-from lipwalk_drake.control_config import ControllerConfig, PlannerConfig, SwingConfig
+from lipwalk_drake.control_config import (
+    ControllerConfig,
+    PlannerConfig,
+    SwingConfig,
+    planning_mu,
+)
 from lipwalk_drake.resources import data_dir
 
 __all__ = [
@@ -63,9 +68,9 @@ class PlantConfig:
 class ContactConfig:
     """Foot-ground contact; applied to the feet and the ground alike."""
 
-    # Coulomb friction mu (static = dynamic). 0.4: a dry rubber-on-concrete floor is 0.6-0.8;
-    # 0.4 leaves margin and keeps the longest step of eq (18), 1.6X = 0.8*mu*H = 0.24 m, inside
-    # the 0.278 m a 0.8 m leg reaches at H = 0.75 m (mu <= 0.46 for that).
+    # Coulomb friction mu (static = dynamic) of the floor [-]. 0.4: the paper's cases (a dry
+    # rubber-on-concrete floor is 0.6-0.8). Any mu > 0 is a valid floor: the plan counts on
+    # min(mu, planner.mu_design), so more friction leaves the gait as it is and adds margin.
     mu: float = 0.4
     # Effective foot-ground point-contact stiffness [N/m] (each side gets 2x, as Drake combines
     # the two in series). 2e5: the robot's weight (382 N) sinks a foot ~2 mm.
@@ -495,7 +500,9 @@ def validate(s: Scenario) -> None:
         pl.step_min_ratio,
         f"must be in (0, step_max_ratio = {pl.step_max_ratio}]",
     )
-    x_trig = lip.step_trigger(c.mu, pl.height, pl.trigger_ratio)
+    _check(pl.mu_design > 0, "planner.mu_design", pl.mu_design, "must be > 0")
+    mu_plan = planning_mu(c.mu, pl)
+    x_trig = lip.step_trigger(mu_plan, pl.height, pl.trigger_ratio)
     e_max = lip.e_max(x_trig, pl.t_min, pl.height)
     _check(
         0 <= pl.e_des <= e_max,
@@ -510,8 +517,9 @@ def validate(s: Scenario) -> None:
         longest <= reach,
         "planner.step_max_ratio",
         pl.step_max_ratio,
-        f"the longest step {pl.step_max_ratio} X = {longest:.3f} m must be within the "
-        f"leg's reach sqrt(0.8^2 - H^2) = {reach:.3f} m (lower mu or the ratio)",
+        f"the longest step {pl.step_max_ratio} X = {longest:.3f} m (X with mu_plan = "
+        f"min(contact.mu, planner.mu_design) = {mu_plan:g}) must be within the leg's reach "
+        f"sqrt(0.8^2 - H^2) = {reach:.3f} m (lower planner.mu_design or the ratio)",
     )
     _check(s.swing.clearance > 0, "swing.clearance", s.swing.clearance, "must be > 0 m")
     shapes = ("paper", "smooth")
@@ -549,7 +557,7 @@ def validate_speed_commands(scenario) -> None:
     from lipwalk_drake import lip
 
     pl = scenario.planner
-    x_trig = lip.step_trigger(scenario.contact.mu, pl.height, pl.trigger_ratio)
+    x_trig = lip.step_trigger(planning_mu(scenario.contact.mu, pl), pl.height, pl.trigger_ratio)
     e_max = lip.e_max(x_trig, pl.t_min, pl.height)
     last = -math.inf
     for i, c in enumerate(scenario.speed_commands):

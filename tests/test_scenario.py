@@ -99,7 +99,7 @@ def test_bad_overrides_name_the_field(override, words):
         ("controller.torque_limit=0", "controller.torque_limit"),
         ("controller.kp=[1, 2, 0, 4]", "controller.kp"),
         ("pushes=[{duration: -1}]", "pushes[0].duration"),
-        ("contact.mu=0.6", "planner.step_max_ratio"),  # 1.6 X beyond the leg's reach
+        ("planner.mu_design=0", "planner.mu_design"),
     ],
 )
 def test_out_of_range_values_name_field_value_and_limit(override, field):
@@ -214,3 +214,35 @@ def test_the_schema_walk_follows_new_nested_fields():
     check_schema({"inner": {"gain": 2.0}, "many": [{"gain": 3}]}, Outer)
     with pytest.raises(ScenarioError, match=r"many\[1\]\.gian .*did you mean many\[1\]\.gain\?"):
         check_schema({"many": [{"gain": 1.0}, {"gian": 2.0}]}, Outer)
+
+
+@pytest.mark.parametrize("mu", [0.3, 0.4, 0.6, 0.8, 1.0])
+def test_any_floor_friction_is_a_valid_scenario(mu):
+    """Issue 14 item 5: every mu a real floor has loads (E_des 0.3 is below E_max at 0.3)."""
+    load_scenario(DIAGRAMS / "paper_edes05.yaml", [f"contact.mu={mu}", "planner.e_des=0.3"])
+
+
+def test_more_friction_leaves_the_plan_as_it_is():
+    """The plan counts on min(mu, mu_design): above it the gait is the one at mu_design (same
+    trigger, clamps and friction limit); below it, the trigger shrinks in proportion (eq 11)."""
+    from lipwalk_drake.gait import resolve
+
+    def gait(mu):
+        return resolve(load_scenario(DIAGRAMS / "paper_edes05.yaml", [f"contact.mu={mu}"]))
+
+    base = gait(0.4)
+    assert base.mu == 0.4
+    for mu in (0.41, 0.6, 1.0):
+        assert gait(mu) == base
+    low = gait(0.36)
+    assert low.X == pytest.approx(base.X * 0.36 / 0.4, rel=1e-12)
+    assert low.friction_limit == pytest.approx(base.friction_limit * 0.36 / 0.4, rel=1e-12)
+
+
+def test_a_plan_counting_on_more_friction_than_the_reach_allows_names_the_ratio():
+    """mu_plan 0.6: the longest step 1.6 X = 0.8 * 0.6 * 0.75 = 0.36 m > 0.278 m reach."""
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(DIAGRAMS / "paper_edes05.yaml", ["contact.mu=0.6", "planner.mu_design=0.6"])
+    message = str(err.value)
+    assert message.startswith("planner.step_max_ratio")
+    assert "0.360 m" in message and "0.278 m" in message and "mu_design" in message

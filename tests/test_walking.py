@@ -119,3 +119,19 @@ def test_paper_mode_falls_within_a_fifth_of_a_second(name):
     assert r.fall_time < 0.2
     assert r.fall_cause == "torso_pitch"
     assert np.max(np.abs(r.arrays["tau"])) == pytest.approx(scenario.controller.torque_limit)
+
+
+@pytest.mark.parametrize("mu", [0.6, 1.0])
+def test_more_friction_walks_with_more_margin(mu):
+    """Issue 11 / 14 item 5: a floor with more friction than the plan counts on
+    (planner.mu_design) walks the paper's push case meeting every target, and the stance foot
+    never asks for more than the plan's friction, |Fx|/Fz <= mu_design: the margin to the
+    floor's cone grows with mu."""
+    scenario = load_scenario("paper_edes05", [f"contact.mu={mu}", "output.meshcat=false"])
+    r = run(scenario, progress=False)
+    assert not r.fell, f"fell at {r.fall_time} s ({r.fall_cause})"
+    j = metrics.judge_walk(r.arrays, mu, scenario.planner.e_des, model.FOOT_RADIUS)
+    assert abs(j["energy_error"]) <= 0.15, j["energy_steps"]
+    assert j["max_slip"] < 0.002
+    assert j["peak_torque"] <= scenario.controller.torque_limit + 1e-9
+    assert j["peak_ratio"] <= scenario.planner.mu_design, j["peak_ratio"]

@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from lipwalk_drake import lip, metrics, model
+from lipwalk_drake.control_config import planning_mu
 
 if TYPE_CHECKING:  # pragma: no cover
     from lipwalk_drake.scenario import Scenario
@@ -69,7 +70,7 @@ def lip_geometry(scenario: Scenario) -> LipGeometry:
         g = resolve(scenario)
         return LipGeometry(str(g.lip_point), float(g.X), float(g.z0))
     except Exception:  # noqa: BLE001 - the controller's modules are optional here
-        x = lip.step_trigger(scenario.contact.mu, pl.height, pl.trigger_ratio)
+        x = lip.step_trigger(planning_mu(scenario.contact.mu, pl), pl.height, pl.trigger_ratio)
         return LipGeometry("hip", x, pl.height)
 
 
