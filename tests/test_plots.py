@@ -175,12 +175,18 @@ def test_orbit_energy_draws_e_des_and_e_max():
 
     run = synthetic_run(mu=0.5)
     run.scenario.planner.e_des = 0.25
-    run.scenario.controller.mode = "paper"  # the paper's hip LIP: X = 0.5 mu H (eq 11)
+    run.scenario.controller.mode = "paper"  # the paper's hip LIP: X = 0.5 mu_plan H (eq 11)
+    run.scenario.planner.mu_design = 0.6  # the plan counts on min(mu, mu_design) = 0.5
     fig = plots.orbit_energy_figure([run])
     (ax,) = fig.axes
     lines = _hlines(ax)
     assert 0.25 in lines
     e_max = lip.e_max(0.5 * 0.5 * 0.75, run.scenario.planner.t_min, 0.75)  # eq (12)
+    assert any(abs(y - e_max) < 1e-5 for y in lines), (lines, e_max)
+    # A floor with more friction than the plan counts on does not raise E_max.
+    run.scenario.planner.mu_design = 0.4
+    lines = _hlines(plots.orbit_energy_figure([run]).axes[0])
+    e_max = lip.e_max(0.5 * 0.4 * 0.75, run.scenario.planner.t_min, 0.75)
     assert any(abs(y - e_max) < 1e-5 for y in lines), (lines, e_max)
 
 
