@@ -28,6 +28,7 @@ from lipwalk_drake.diagram import BuiltDiagram, build_diagram, initial_state
 from lipwalk_drake.progress import Progress
 from lipwalk_drake.scenario import Scenario
 from lipwalk_drake.systems.planner import NSTATE, S
+from lipwalk_drake.systems.push import TIME_TOL as PUSH_TIME_TOL
 
 __all__ = [
     "FALL_CAUSES",
@@ -107,8 +108,6 @@ def _fall_cause(x: list[float], min_hip_height: float, max_pitch: float) -> str 
 #: so no event lies between the pause and that moment, and off every event time, so the
 #: continued run's Simulator.Initialize publishes nothing twice.
 PAUSE_LEAD = 1e-7
-#: The push source's tolerance on its start (systems/push.py: active for start - 1e-9 <= t).
-_PUSH_TOL = 1e-9
 
 
 @dc.dataclass
@@ -131,7 +130,7 @@ class Snapshot:
 def pause_time(t_push: float) -> float:
     """Where to pause a run that shares everything before a push starting at ``t_push`` [s]:
     after every plant step and log sample the push cannot touch, before the first it can."""
-    return float(t_push) - _PUSH_TOL - PAUSE_LEAD
+    return float(t_push) - PUSH_TIME_TOL - PAUSE_LEAD
 
 
 class _Session:
@@ -155,13 +154,13 @@ class _Session:
             q0, v0 = initial_state(scenario)
             plant.SetPositions(plant_context, q0)
             plant.SetVelocities(plant_context, v0)
-            push.set_pushes(push.GetMyMutableContextFromRoot(root), scenario.pushes)
+            push.set_pushes(root, scenario.pushes)
             self.simulator.Initialize()
             self.fall: dict = {}
         else:
             self.simulator = Simulator(built.diagram, start.context.Clone())
             root = self.simulator.get_mutable_context()
-            push.set_pushes(push.GetMyMutableContextFromRoot(root), scenario.pushes)
+            push.set_pushes(root, scenario.pushes)
             self.simulator.Initialize(InitializeParams(suppress_initialization_events=True))
             self.fall = dict(start.fall)
         self.root = root

@@ -170,6 +170,35 @@ def test_push_source_has_both_the_pushes_parameter_and_the_runtime_input():
         live.set_pushes(context, [])
 
 
+def test_set_pushes_refreshes_the_values_cached_downstream_of_the_push():
+    """set_pushes on the root context: a value computed from the push in another system (here a
+    Gain; in the walk the plant) is computed again, not served stale from its cache; the push
+    source's own subcontext is refused (its invalidation would not reach that value)."""
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import Gain
+
+    from lipwalk_drake.systems.push import TorsoPushSource
+
+    plant = build_diagram(load_scenario("paper_edes05", ["output.meshcat=false"])).plant
+    builder = DiagramBuilder()
+    push = builder.AddSystem(
+        TorsoPushSource(plant, [Push(force_x=100.0, force_z=0.0, start=1.0, duration=0.1)])
+    )
+    gain = builder.AddSystem(Gain(2.0, 2))
+    builder.Connect(push.GetOutputPort("push_force_W"), gain.get_input_port())
+    builder.ExportOutput(gain.get_output_port(), "doubled_push")
+    diagram = builder.Build()
+    root = diagram.CreateDefaultContext()
+    root.SetTime(1.05)
+    doubled = diagram.GetOutputPort("doubled_push")
+    assert list(doubled.Eval(root)) == [200.0, 0.0]  # now cached in the gain's subcontext
+    with pytest.raises(ValueError, match="root context"):
+        push.set_pushes(push.GetMyMutableContextFromRoot(root), [Push(force_x=-40.0)])
+    assert list(doubled.Eval(root)) == [200.0, 0.0]  # refused: the pushes did not change
+    push.set_pushes(root, [Push(force_x=-40.0, force_z=0.0, start=1.0, duration=0.1)])
+    assert list(doubled.Eval(root)) == [-80.0, 0.0]
+
+
 def test_push_schedule_equals_the_pushes_on_every_step_also_back_to_back():
     """Pushes meeting end to start (0.7 + 0.1 is a rounding short of 0.8) and overlapping: the
     compiled schedule equals the sum of the pushes active at every 1 ms step."""

@@ -24,10 +24,11 @@ from pydrake.trajectories import PiecewisePolynomial
 
 from lipwalk_drake.model import TORSO_BODY, TORSO_COM
 
-# A push is active for start <= t < start + duration; the tolerance absorbs the rounding of
-# t = k * time_step so that a 0.1 s push at 1 ms lasts exactly 100 plant steps.
-_TIME_TOL = 1e-9
-# Push edges closer than this are one break of the schedule [s] (far below _TIME_TOL).
+#: A push is active for start - TIME_TOL <= t < start + duration - TIME_TOL [s]: the tolerance
+#: absorbs the rounding of t = k * time_step so that a 0.1 s push at 1 ms lasts exactly 100
+#: plant steps. The one home of this tolerance (``simulate.pause_time`` pauses before it).
+TIME_TOL = 1e-9
+# Push edges closer than this are one break of the schedule [s] (far below TIME_TOL).
 _MERGE = 1e-12
 # Exact permutation matrices (no rounding): the propeller's thrust axis z along world x, and z.
 _Z_TO_X = RotationMatrix(np.array([[0.0, 0.0, 1.0], [0.0, 1.0, 0.0], [-1.0, 0.0, 0.0]]))
@@ -46,7 +47,7 @@ def force_at(t: float, pushes: Sequence[tuple[float, float, float, float]]) -> t
     [s, s, N, N]: the sum over the pushes with start <= t < end (to 1e-9 s)."""
     fx = fz = 0.0
     for t0, t1, px, pz in pushes:
-        if t0 - _TIME_TOL <= t < t1 - _TIME_TOL:
+        if t0 - TIME_TOL <= t < t1 - TIME_TOL:
             fx += px
             fz += pz
     return fx, fz
@@ -56,7 +57,7 @@ def push_profile(pushes: Sequence[tuple[float, float, float, float]]) -> Piecewi
     """The zero-order hold [fx, fz](t) [N] of ``pushes`` ((start, end, fx, fz) tuples [s, s, N,
     N]): each segment holds :func:`force_at` of its first instant, so the trajectory equals
     :func:`force_at` at every t (zero before the first push and after the last)."""
-    raw = sorted({e for t0, t1, _, _ in pushes for e in (t0 - _TIME_TOL, t1 - _TIME_TOL)})
+    raw = sorted({e for t0, t1, _, _ in pushes for e in (t0 - TIME_TOL, t1 - TIME_TOL)})
     # One push ending where the next starts gives edges a rounding apart (0.7 + 0.1 vs 0.8),
     # closer than a zero-order hold's breaks may be: keep the last of each such group (its
     # value is the one after both changes; no step time lies within 1e-12 s of an edge).
@@ -126,23 +127,33 @@ class TorsoPushSource(Diagram):
         builder.ExportOutput(force, "push_force_W")
         builder.BuildInto(self)
 
-    def force_at(self, t: float, pushes=None) -> tuple[float, float]:
-        """Total push force [fx, fz] in N at time t [s] (of the current pushes, or of
-        ``pushes``: (start, end, fx, fz) tuples)."""
-        return force_at(t, self._pushes if pushes is None else pushes)
+    def set_pushes(self, root_context: Context, pushes: Sequence) -> None:
+        """Give this system other pushes, as many as the constructor's, and mark every cached
+        value of ``root_context`` out of date.
 
-    def set_pushes(self, context: Context, pushes: Sequence) -> None:
-        """Give this system other pushes, as many as the constructor's, and mark ``context``'s
-        (this system's) cached values out of date.
+        The pushes belong to the system (its ``TrajectorySource``), not to a context: every
+        context of the diagram sees them; set them before each run that uses it. A change of a
+        system is not tracked by Drake's caching, so the whole context is marked out of date:
+        ``root_context`` must be the root context (of the diagram that holds this source, or of
+        this source alone), not the source's subcontext, whose invalidation would leave the
+        values computed downstream of the push (e.g. the plant's) stale.
 
-        The pushes belong to the system (its ``TrajectorySource``), not to ``context``: every
-        context of the diagram sees them; set them before each run that uses it.
+        Raises:
+            ValueError: a number of pushes other than the constructor's, or a context that is
+                not a root context of this source's diagram (nothing is changed then).
         """
         flat = _flat(pushes)
         if len(flat) != len(self._pushes):
             raise ValueError(
                 f"{len(pushes)} pushes for a push source built with {len(self._pushes)}"
             )
+        try:
+            self.GetMyContextFromRoot(root_context)  # raises unless a root context of ours
+        except RuntimeError as err:
+            raise ValueError(
+                "set_pushes needs the root context of the diagram that holds the push source "
+                f"(not a subcontext): {err}"
+            ) from None
         self._pushes = flat
         self._schedule.UpdateTrajectory(push_profile(flat))
-        context.SetAllCacheEntriesOutOfDate()
+        root_context.SetAllCacheEntriesOutOfDate()
