@@ -141,9 +141,10 @@ def test_planner_outputs_the_hips_orbit_energy():
     assert abs(planner.GetOutputPort("orbit_energy").Eval(ctx)[0] - hip) > 1e-3
 
 
-def test_push_source_has_both_the_pushes_parameter_and_the_runtime_input():
-    """The scenario's pushes can be replaced (set_pushes: a sweep's saved state given another
-    push) and, with runtime_input=True, a runtime force is added (live mode)."""
+def test_push_source_has_both_the_compiled_schedule_and_the_runtime_input():
+    """The scenario's pushes, a compiled schedule (TrajectorySource -> Propeller), can be
+    replaced (set_pushes: a sweep's saved state given another push) and, with
+    runtime_input=True, the force on the runtime input is added (live mode)."""
     from lipwalk_drake.systems.push import TorsoPushSource
 
     s = load_scenario("paper_edes05", ["output.meshcat=false"])
@@ -160,7 +161,7 @@ def test_push_source_has_both_the_pushes_parameter_and_the_runtime_input():
     live.GetInputPort("runtime_push_W").FixValue(context, [-30.0, 5.0])
     assert list(port.Eval(context)) == [70.0, 5.0]
     live.set_pushes(context, [Push(force_x=-40.0, force_z=0.0, start=1.0, duration=0.1)])
-    assert list(port.Eval(context)) == [-70.0, 5.0]  # the parameter's push, plus the input
+    assert list(port.Eval(context)) == [-70.0, 5.0]  # the new schedule's push, plus the input
     context.SetTime(2.0)
     assert list(port.Eval(context)) == [-30.0, 5.0]
     forces = live.GetOutputPort("spatial_forces").Eval(context)  # along world x, along z

@@ -64,8 +64,9 @@ MAX_SNAPSHOTS = 64
 
 
 class _Prefix:
-    """One diagram for every cell of a scenario (its pushes as a parameter), and the states
-    paused just before the pushes it has been asked for."""
+    """One diagram for every cell of a scenario (each cell gives its push source its own push
+    schedule, ``TorsoPushSource.set_pushes``), and the states paused just before the pushes it
+    has been asked for."""
 
     def __init__(self, scenario) -> None:
         from lipwalk_drake.diagram import build_diagram
