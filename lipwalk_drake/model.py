@@ -130,14 +130,12 @@ def leg_foot_offset(pitch: float, hip: float, knee: float) -> tuple[float, float
 
 
 def foot_heights(q: list[float]) -> tuple[float, float]:
-    """World z of the right and left foot points [m] from positions ``q`` (7, Python floats):
-    the z column of :func:`foot_points`, the same arithmetic without the x terms or an array
-    (the fall monitor's per-step test)."""
+    """World z of the right and left foot points [m] from positions ``q`` (7, Python floats or
+    an array): the z column of :func:`foot_points` (:func:`leg_foot_offset` of each leg), as a
+    tuple of floats without an array (the fall monitor's per-step test)."""
     z, pitch = q[Q_Z], q[Q_PITCH]
-    a1 = pitch + q[Q_RHIP]
-    rdz = -LINK_LENGTH * (math.cos(a1) + math.cos(a1 + q[Q_RKNEE]))
-    a1 = pitch + q[Q_LHIP]
-    ldz = -LINK_LENGTH * (math.cos(a1) + math.cos(a1 + q[Q_LKNEE]))
+    _, rdz = leg_foot_offset(pitch, q[Q_RHIP], q[Q_RKNEE])
+    _, ldz = leg_foot_offset(pitch, q[Q_LHIP], q[Q_LKNEE])
     return z + rdz, z + ldz
 
 

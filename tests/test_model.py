@@ -148,6 +148,28 @@ def test_closed_form_kinematics_match_plant(plant_and_context):
         assert np.allclose(model.com_position(q), com[[0, 2]], atol=1e-12)
 
 
+def test_foot_heights_by_hand():
+    """World z of each foot point: hip height minus the two links' vertical extents, 0.4 m each
+    times the cosine of its absolute angle (pitch + hip, then + knee)."""
+    q = [0.0] * model.NQ
+    q[model.Q_Z] = 1.0
+    # right: thigh at 60 deg, shank back to vertical -> 0.4 (cos 60 + cos 0) = 0.6 m below
+    q[model.Q_RHIP], q[model.Q_RKNEE] = math.pi / 3, -math.pi / 3
+    # left: straight down -> 0.8 m below
+    assert model.foot_heights(q) == pytest.approx((0.4, 0.2), abs=1e-15)
+    # a torso pitch of 90 deg turns the straight left leg horizontal (its foot at hip height),
+    # the right thigh to 150 deg and its shank to 90: the foot 0.4 sin 60 = 0.346 m above the hip
+    q[model.Q_PITCH] = math.pi / 2
+    right, left = model.foot_heights(q)
+    assert right == pytest.approx(1.0 + 0.4 * math.sqrt(3) / 2, abs=1e-12)
+    assert left == pytest.approx(1.0, abs=1e-12)
+    # the z column of foot_points, bit for bit, at any posture
+    rng = np.random.default_rng(1)
+    for _ in range(20):
+        q = rng.uniform(-1.0, 1.0, model.NQ)
+        assert model.foot_heights(q.tolist()) == tuple(model.foot_points(q)[:, 1])
+
+
 def test_missing_model_folder_is_a_clear_error(monkeypatch, tmp_path):
     monkeypatch.setenv("LIPWALK_MODELS_DIR", str(tmp_path))
     with pytest.raises(FileNotFoundError, match="package.xml"):
