@@ -33,7 +33,7 @@ from pydrake.multibody.plant import (
 )
 from pydrake.systems.analysis import Simulator
 from pydrake.systems.controllers import PidController
-from pydrake.systems.framework import Diagram, DiagramBuilder, LeafSystem
+from pydrake.systems.framework import Context, Diagram, DiagramBuilder, LeafSystem
 from pydrake.systems.primitives import ConstantVectorSource, LogVectorOutput, VectorLogSink
 
 from lipwalk_drake import model
@@ -42,7 +42,14 @@ from lipwalk_drake.systems.contact import FootContactForceReporter
 from lipwalk_drake.systems.push import TorsoPushSource
 from lipwalk_drake.systems.schedule import add_energy_schedule
 
-__all__ = ["BuiltDiagram", "build_diagram", "initial_state", "make_meshcat"]
+__all__ = [
+    "BuiltDiagram",
+    "build_diagram",
+    "initial_state",
+    "make_meshcat",
+    "make_simulator",
+    "set_initial_state",
+]
 
 
 @dc.dataclass
@@ -162,6 +169,28 @@ def initial_state(scenario: Scenario) -> tuple[np.ndarray, np.ndarray]:
     return q0, v0
 
 
+def _set_plant_state(plant: MultibodyPlant, root: Context, scenario: Scenario) -> None:
+    """Set the plant's positions and velocities in ``root`` to :func:`initial_state`."""
+    plant_context = plant.GetMyMutableContextFromRoot(root)
+    q0, v0 = initial_state(scenario)
+    plant.SetPositions(plant_context, q0)
+    plant.SetVelocities(plant_context, v0)
+
+
+def set_initial_state(built: BuiltDiagram, root: Context, scenario: Scenario | None = None) -> None:
+    """Put the root context ``root`` of ``built.diagram`` at the scenario's start: t = 0 s, every
+    state and parameter at its default, the plant at :func:`initial_state` (Table 2 unless the
+    scenario gives q and v). The one initial-state code of a new simulator and a live reset.
+
+    Args:
+        scenario: whose initial state (default ``built.scenario``; a scenario the diagram was
+            built from up to its pushes and duration).
+    """
+    root.SetTime(0.0)
+    built.diagram.SetDefaultContext(root)
+    _set_plant_state(built.plant, root, built.scenario if scenario is None else scenario)
+
+
 def _add_hold_controller(builder: DiagramBuilder, plant: MultibodyPlant, scenario: Scenario):
     """Stand-in: Drake's compiled PidController holding the initial joint angles (mode "hold").
 
@@ -204,10 +233,7 @@ def build_bare_plant(scenario: Scenario) -> tuple[Simulator, MultibodyPlant]:
     diagram = builder.Build()
     diagram.set_name(f"bare_plant_{scenario.name}")
     simulator = Simulator(diagram)
-    plant_context = plant.GetMyMutableContextFromRoot(simulator.get_mutable_context())
-    q0, v0 = initial_state(scenario)
-    plant.SetPositions(plant_context, q0)
-    plant.SetVelocities(plant_context, v0)
+    _set_plant_state(plant, simulator.get_mutable_context(), scenario)
     simulator.Initialize()
     return simulator, plant
 
@@ -330,10 +356,6 @@ def _add_commands(builder: DiagramBuilder, systems: dict, commands: LeafSystem) 
 def make_simulator(built: BuiltDiagram) -> Simulator:
     """A Simulator at the scenario's initial state (discrete plant: no integrator settings)."""
     simulator = Simulator(built.diagram)
-    context = simulator.get_mutable_context()
-    plant_context = built.plant.GetMyMutableContextFromRoot(context)
-    q0, v0 = initial_state(built.scenario)
-    built.plant.SetPositions(plant_context, q0)
-    built.plant.SetVelocities(plant_context, v0)
+    set_initial_state(built, simulator.get_mutable_context())
     simulator.Initialize()
     return simulator

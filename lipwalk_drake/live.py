@@ -36,7 +36,13 @@ from pydrake.systems.analysis import Simulator
 from pydrake.systems.framework import BasicVector, Context, DiscreteValues, EventStatus, LeafSystem
 
 from lipwalk_drake import model
-from lipwalk_drake.diagram import BuiltDiagram, build_diagram, make_meshcat, make_simulator
+from lipwalk_drake.diagram import (
+    BuiltDiagram,
+    build_diagram,
+    make_meshcat,
+    make_simulator,
+    set_initial_state,
+)
 from lipwalk_drake.scenario import Scenario, ScenarioError, load_scenario
 
 __all__ = [
@@ -238,14 +244,7 @@ class LiveSession:
     def reset(self) -> None:
         """Back to the scenario's initial state at t = 0 (the slider keeps its value)."""
         root = self.simulator.get_mutable_context()
-        root.SetTime(0.0)
-        self.built.diagram.SetDefaultContext(root)
-        plant_context = self.built.plant.GetMyMutableContextFromRoot(root)
-        from lipwalk_drake.diagram import initial_state
-
-        q0, v0 = initial_state(self.scenario)
-        self.built.plant.SetPositions(plant_context, q0)
-        self.built.plant.SetVelocities(plant_context, v0)
+        set_initial_state(self.built, root, self.scenario)
         for sink in self.built.loggers.values():
             sink.FindMutableLog(root).Clear()
         self.fell = None

@@ -24,7 +24,7 @@ from pydrake.systems.analysis import InitializeParams, Simulator
 from pydrake.systems.framework import Context, EventStatus
 
 from lipwalk_drake import lip, model
-from lipwalk_drake.diagram import BuiltDiagram, build_diagram, initial_state
+from lipwalk_drake.diagram import BuiltDiagram, build_diagram, set_initial_state
 from lipwalk_drake.progress import Progress
 from lipwalk_drake.scenario import Scenario
 from lipwalk_drake.systems.planner import NSTATE, S
@@ -150,10 +150,7 @@ class _Session:
         if start is None:
             self.simulator = Simulator(built.diagram)
             root = self.simulator.get_mutable_context()
-            plant_context = plant.GetMyMutableContextFromRoot(root)
-            q0, v0 = initial_state(scenario)
-            plant.SetPositions(plant_context, q0)
-            plant.SetVelocities(plant_context, v0)
+            set_initial_state(built, root, scenario)
             push.set_pushes(root, scenario.pushes)
             self.simulator.Initialize()
             self.fall: dict = {}

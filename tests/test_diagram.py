@@ -119,6 +119,31 @@ def test_bare_plant_reference_is_the_same_physics_without_python():
     np.testing.assert_allclose(x_bare, x_full, rtol=0.0, atol=1e-12)
 
 
+def test_set_initial_state_puts_a_used_context_back_at_the_start():
+    """After a walk, set_initial_state (a live reset; make_simulator's start) gives t = 0, the
+    Table 2 state at rest and every other system's discrete state at its default."""
+    from lipwalk_drake.diagram import set_initial_state
+
+    built = build_diagram(load_scenario("paper_edes05", ["output.meshcat=false"]))
+    sim = make_simulator(built)
+    sim.AdvanceTo(0.3)
+    root = sim.get_mutable_context()
+    plant = built.plant
+    assert np.any(plant.GetVelocities(plant.GetMyContextFromRoot(root)) != 0.0)  # it moved
+    set_initial_state(built, root)
+    assert root.get_time() == 0.0
+    x = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(root))
+    np.testing.assert_array_equal(x, np.concatenate([model.table2_positions(), np.zeros(7)]))
+    default = built.diagram.CreateDefaultContext()
+    for system in built.diagram.GetSystems():
+        if system is plant:
+            continue
+        mine, fresh = system.GetMyContextFromRoot(root), system.GetMyContextFromRoot(default)
+        for i in range(mine.num_discrete_state_groups()):
+            got, want = mine.get_discrete_state(i).value(), fresh.get_discrete_state(i).value()
+            np.testing.assert_array_equal(got, want, err_msg=system.get_name())
+
+
 def test_planner_outputs_the_hips_orbit_energy():
     """``hip_orbit_energy`` is eq (3) of the hip (y0 = H) about the planner's stance foot, also
     when the planner's own LIP point is the COM (its ``orbit_energy`` then differs)."""
