@@ -161,7 +161,7 @@ def orbit_energy_figure(runs: Sequence[Run], labels: Sequence[str] | None = None
     for r, lab, c in zip(runs, labels, _colors(len(runs)), strict=True):
         t = r.arrays["t"]
         ax.plot(t, r.arrays["orbit_energy"], color=c, lw=1.3, label=f"{lab}: hip E (eq 3)")
-        pe = np.asarray(r.arrays.get("planner_energy", np.full(len(t), np.nan)), dtype=float)
+        pe = np.asarray(r.arrays["planner_energy"], dtype=float)  # NaN without a planner
         if np.isfinite(pe).any():
             ax.plot(t, pe, color=c, lw=0.8, alpha=0.6, label=f"{lab}: planner's LIP-point E")
         e_des = r.scenario.planner.e_des
@@ -175,7 +175,7 @@ def orbit_energy_figure(runs: Sequence[Run], labels: Sequence[str] | None = None
     ax.set_title("Hip orbit energy (paper Fig. 6)")
     # Every value (the post-push peak too) but a fall's last wild samples; 0, E_des and E_max.
     chunks = [_before_fall(r, r.arrays["orbit_energy"]) for r in runs]
-    chunks += [_before_fall(r, r.arrays.get("planner_energy", [])) for r in runs]
+    chunks += [_before_fall(r, r.arrays["planner_energy"]) for r in runs]
     marks = [0.0, *(r.scenario.planner.e_des for r in runs), *e_max_drawn]
     ax.set_ylim(*_value_range(chunks, marks))
     _legend_below(fig, [ax])
@@ -198,10 +198,12 @@ def friction_figure(runs: Sequence[Run], labels: Sequence[str] | None = None) ->
     fig = Figure(figsize=(8.0, 6.0), layout="constrained")
     ax_f, ax_r = fig.subplots(2, 1, sharex=True)
     mus: set[float] = set()
+    forces: list[np.ndarray] = []  # per run: Fx and +mu Fz before the fall, for the y range
     for r, lab, c in zip(runs, labels, _colors(len(runs)), strict=True):
         t = r.arrays["t"]
         f = stance_force(r)
         mu = float(r.scenario.contact.mu)
+        forces += [_before_fall(r, f[:, 0]), _before_fall(r, mu * f[:, 1])]
         ax_f.plot(t, f[:, 0], color=c, lw=1.0, label=f"{lab}: stance Fx")
         cb = LIMIT_COLOR if len(runs) == 1 else c
         ax_f.plot(t, mu * f[:, 1], color=cb, ls="--", lw=0.8, label=f"{lab}: ±μ·Fz")
@@ -224,13 +226,6 @@ def friction_figure(runs: Sequence[Run], labels: Sequence[str] | None = None) ->
     _time_axes([ax_f, ax_r], runs)
     ax_f.set_ylabel("stance-foot force [N]")
     ax_f.set_title("Stance-foot tangential force and the friction cone (paper Fig. 7)")
-    forces = []
-    for r in runs:
-        f = stance_force(r)
-        forces += [
-            _before_fall(r, f[:, 0]),
-            _before_fall(r, float(r.scenario.contact.mu) * f[:, 1]),
-        ]
     lo, hi = _value_range(forces)
     bound = max(abs(lo), abs(hi))  # the cone is symmetric: so is the axis
     ax_f.set_ylim(-bound, bound)
