@@ -244,13 +244,13 @@ def _parser() -> argparse.ArgumentParser:
         "replay",
         help="open a run's replay.html in a browser, or serve its folder on localhost",
         description="Open DIR/replay.html (written by lipwalk run) in the default browser. The "
-        "file is self-contained and works offline. With --serve, serve DIR over HTTP on "
-        "localhost instead (e.g. for a browser on another machine through an SSH tunnel) and "
-        "print the URL; Ctrl-C stops the server.",
+        "file is self-contained and works offline. With --serve, serve DIR's own files over "
+        "HTTP on localhost instead (nothing outside DIR, no folder listing; e.g. for a browser "
+        "on another machine through an SSH tunnel) and print the URL; Ctrl-C stops the server.",
         formatter_class=fmt,
     )
     rp.add_argument("folder", metavar="DIR", type=Path, help="a run folder, or its replay.html")
-    rp.add_argument("--serve", action="store_true", help="serve DIR on localhost over HTTP")
+    rp.add_argument("--serve", action="store_true", help="serve DIR's files on localhost over HTTP")
     rp.add_argument(
         "--port",
         type=_port,

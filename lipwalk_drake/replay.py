@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Callable
 from pathlib import Path
+from typing import BinaryIO
 
 import numpy as np
 from pydrake.geometry import Cylinder, Meshcat, MeshcatCone, Rgba, Sphere
@@ -329,8 +330,11 @@ def serve_replay(
     echo: Callable[[str], None] | None = None,
     ready: Callable[[object], None] | None = None,
 ) -> None:
-    """Serve the folder of ``html`` on ``http://localhost:PORT/`` until Ctrl-C.
+    """Serve the run folder of ``html`` (the folder that holds it) on
+    ``http://localhost:PORT/`` until Ctrl-C.
 
+    Only that folder's own files are served: no directory listing, nothing outside it (a path
+    or a symbolic link that leads elsewhere is not found); ``/`` redirects to the replay.
     Binds to the loopback interface only (127.0.0.1); ``port`` 0 takes a free one. Prints the
     URL of the replay (``echo``, default print with flush). ``ready(server)`` is called once
     the server listens (tests use it to stop the server: ``server.shutdown()``).
@@ -342,16 +346,30 @@ def serve_replay(
     import http.server
 
     html = Path(html).resolve()
+    root = html.parent
 
-    class _Quiet(http.server.SimpleHTTPRequestHandler):
+    class _RunFolder(http.server.SimpleHTTPRequestHandler):
+        def send_head(self) -> BinaryIO | None:  # the file to send, or None: answered here
+            if self.path.split("?", 1)[0].split("#", 1)[0] in ("", "/"):
+                self.send_response(302)
+                self.send_header("Location", f"/{html.name}")
+                self.send_header("Content-Length", "0")
+                self.end_headers()
+                return None
+            path = Path(self.translate_path(self.path)).resolve()  # symbolic links followed
+            if not (path.is_file() and path.is_relative_to(root)):
+                self.send_error(404, "not a file of this run's folder")
+                return None
+            return super().send_head()
+
         def log_message(self, format: str, *args: object) -> None:  # noqa: A002
             pass  # no line per request
 
-    handler = functools.partial(_Quiet, directory=str(html.parent))
+    handler = functools.partial(_RunFolder, directory=str(root))
     say = echo if echo is not None else (lambda line: print(line, flush=True))
     with http.server.ThreadingHTTPServer(("127.0.0.1", port), handler) as server:
         url = f"http://localhost:{server.server_address[1]}/{html.name}"
-        say(f"serving {html.parent} at {url} (Ctrl-C stops)")
+        say(f"serving {root} at {url} (Ctrl-C stops)")
         if ready is not None:
             ready(server)
         try:

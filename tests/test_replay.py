@@ -164,3 +164,58 @@ def test_arrow_tip_is_tail_plus_vector():
     tip = (X_frame @ X_head).translation()  # the cone's apex is its frame origin
     np.testing.assert_allclose(tip, tail + vec, atol=1e-12)
     assert ("property", "a", "visible", True, 0.5) in mc.calls
+
+
+def test_serve_replay_serves_the_run_folder_only(tmp_path):
+    """--serve: the replay and the run's own files; no listing, nothing beside or above the
+    run folder, also through a symbolic link that leads out of it."""
+    import http.client
+    import threading
+    import urllib.error
+    import urllib.request
+
+    run_dir = tmp_path / "runs" / "a"
+    (run_dir / "figures").mkdir(parents=True)
+    (run_dir / "replay.html").write_bytes(b"<html>replay</html>")
+    (run_dir / "figures" / "steps.svg").write_bytes(b"<svg/>")
+    (tmp_path / "runs" / "secret.txt").write_bytes(b"beside the run")
+    (run_dir / "link.txt").symlink_to(tmp_path / "runs" / "secret.txt")
+    started = threading.Event()
+    servers = []
+
+    def ready(server):
+        servers.append(server)
+        started.set()
+
+    lines = []
+    thread = threading.Thread(
+        target=replay.serve_replay,
+        args=(run_dir / "replay.html",),
+        kwargs={"echo": lines.append, "ready": ready},
+        daemon=True,
+    )
+    thread.start()
+    assert started.wait(10)
+    port = servers[0].server_address[1]
+    base = f"http://localhost:{port}"
+
+    def status(path: str) -> int:
+        conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
+        conn.request("GET", path)  # sent as written: no client-side normalization
+        code = conn.getresponse().status
+        conn.close()
+        return code
+
+    try:
+        assert f"serving {run_dir.resolve()} at {base}/replay.html" in lines[0]
+        with urllib.request.urlopen(f"{base}/", timeout=10) as page:  # / leads to the replay
+            assert page.read() == b"<html>replay</html>"
+        with urllib.request.urlopen(f"{base}/figures/steps.svg", timeout=10) as page:
+            assert page.read() == b"<svg/>"
+        for path in ("/figures/", "/figures", "/link.txt", "/../secret.txt", "/%2e%2e/secret.txt"):
+            assert status(path) == 404, path
+        with pytest.raises(urllib.error.HTTPError):
+            urllib.request.urlopen(f"{base}/link.txt", timeout=10)
+    finally:
+        servers[0].shutdown()
+        thread.join(10)
