@@ -122,10 +122,10 @@ def add_executor_arguments(p: argparse.ArgumentParser) -> None:
     )
     add_override_argument(
         p,
-        "override a scenario field, e.g. --set planner.e_des=0.3 (repeatable; default: none)",
+        "override a scenario field, e.g. --set planner.e_des=0.3 (repeatable)",
     )
     p.add_argument(
         "--quiet",
         action="store_true",
-        help="no progress display (default: off, a bar on a terminal, else a line every 5 s)",
+        help="no progress display (without it, a bar on a terminal, else a line every 5 s)",
     )

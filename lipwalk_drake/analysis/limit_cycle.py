@@ -454,7 +454,7 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
     p.add_argument(
         "--hip-speed",
         default="0,0.2,0.4,0.6",
-        help="initial hip speeds [m/s], comma separated (default 0,0.2,0.4,0.6)",
+        help="initial hip speeds [m/s], comma separated",
     )
     p.add_argument(
         "--duration",
@@ -467,11 +467,10 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         type=float,
         default=0.05,
         help="a walk has converged once its mid-stance energy stays within this of the fixed "
-        "point's (and the step length within 0.02 m, the period within 0.03 s) [J/kg] "
-        "(default 0.05)",
+        "point's (and the step length within 0.02 m, the period within 0.03 s) [J/kg]",
     )
     p.add_argument(
-        "--out", type=Path, default=None, help="output folder (default out/limit_cycle_<scenario>)"
+        "--out", type=Path, default=None, help="output folder (default: out/limit_cycle_<scenario>)"
     )
     add_executor_arguments(p)
     p.set_defaults(func=main)

@@ -252,31 +252,27 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         "again) and study.md (a summary per factor level, then one row per run: fall, steps, "
         "max slip, peak |Fx|/Fz, planner energy error, wall time).",
     )
-    p.add_argument(
-        "--scenarios",
-        default=None,
-        help="comma-separated scenarios (default paper_edes05,paper_edes0)",
-    )
+    levels = {k: ",".join(v) for k, v in DEFAULT_FACTORS.items()}  # the defaults, one home
+    p.add_argument("--scenarios", default=levels["scenario"], help="comma-separated scenarios")
     p.add_argument(
         "--contact",
-        default=None,
-        help="plant.contact_model levels, comma-separated (default point,hydroelastic)",
+        default=levels["contact"],
+        help="plant.contact_model levels, comma-separated",
     )
     p.add_argument(
         "--approx",
-        default=None,
-        help="plant.discrete_contact_approximation levels, comma-separated "
-        "(default sap,similar,lagged)",
+        default=levels["approx"],
+        help="plant.discrete_contact_approximation levels, comma-separated",
     )
     p.add_argument(
         "--time-step",
-        default=None,
-        help="plant.time_step levels [s], comma-separated (default 0.0005,0.001,0.002)",
+        default=levels["time_step"],
+        help="plant.time_step levels [s], comma-separated",
     )
     p.add_argument(
         "--mode",
-        default=None,
-        help="controller.mode levels, comma-separated (default paper,completed)",
+        default=levels["mode"],
+        help="controller.mode levels, comma-separated",
     )
     p.add_argument(
         "--duration",
@@ -289,13 +285,13 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         type=float,
         default=1.5,
         help="the planner energy error counts the stances that start this long after the "
-        "last push ends [s] (default 1.5)",
+        "last push ends [s]",
     )
     p.add_argument(
         "--out",
         type=Path,
         default=Path("out/study"),
-        help="output folder (default out/study); study.csv there is resumed",
+        help="output folder; study.csv there is resumed",
     )
     add_executor_arguments(p)
     p.set_defaults(func=main)

@@ -473,14 +473,14 @@ def add_subparser(subparsers):
     p.add_argument(
         "--seed", type=int, required=True, help="the suite's seed (required: no default)"
     )
-    p.add_argument("--n", type=int, default=100, help="number of cases (default 100)")
-    p.add_argument("--start", type=int, default=0, help="first case index (default 0)")
-    p.add_argument("--base", default="paper_edes05", help="base scenario (default paper_edes05)")
+    p.add_argument("--n", type=int, default=100, help="number of cases")
+    p.add_argument("--start", type=int, default=0, help="first case index")
+    p.add_argument("--base", default="paper_edes05", help="base scenario")
     p.add_argument(
         "--out",
         type=Path,
         default=None,
-        help="result CSV (default out/suite_seed<S>.csv; .json and .md beside it); resumed",
+        help="result CSV (.json and .md beside it), resumed (default: out/suite_seed<S>.csv)",
     )
     add_executor_arguments(p)
     p.set_defaults(func=main)

@@ -53,43 +53,43 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         default=[],
         metavar="NAME=V1,V2|A:B:N",
         help=f"a grid axis, one of {', '.join(GRID_KEYS)}, with its unit and range above "
-        "(repeatable; default: none, the one cell above)",
+        "(repeatable; with none, the one cell above)",
     )
     p.add_argument(
         "--out",
         type=Path,
         default=None,
-        help="result CSV (default out/sweep_<scenario>.csv); resumed if present",
+        help="result CSV, resumed if present (default: out/sweep_<scenario>.csv)",
     )
     p.add_argument(
         "--after",
         type=float,
         default=2.0,
-        help="push the first step starting at or after this time [s] (default 2)",
+        help="push the first step starting at or after this time [s]",
     )
     p.add_argument(
         "--post",
         type=float,
         default=3.0,
-        help="simulated time after the push onset [s] (default 3)",
+        help="simulated time after the push onset [s]",
     )
     p.add_argument(
         "--tol",
         type=float,
         default=0.05,
         help="a step has recovered when its energy is within this of the planner's target "
-        "max(E_des, e_floor) [J/kg] (default 0.05)",
+        "max(E_des, e_floor) [J/kg]",
     )
     p.add_argument(
         "--ref-span",
         type=float,
         default=3.0,
-        help="simulated time of each unpushed reference after --after [s] (default 3)",
+        help="simulated time of each unpushed reference after --after [s]",
     )
     p.add_argument(
         "--no-early-stop",
         action="store_true",
-        help="simulate every cell --post seconds (default: a cell ends once "
+        help="simulate every cell --post seconds (without it, a cell ends once "
         f"{EARLY_STOP_STEPS} stances after the push are inside every target, or it falls)",
     )
     p.add_argument(
@@ -98,12 +98,12 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         default=None,
         metavar="CSV",
         help="a lipwalk basin CSV: draw its physical bound on the heat maps and count the "
-        "pushes inside it that walk on (default: none)",
+        "pushes inside it that walk on",
     )
     p.add_argument(
         "--no-plot",
         action="store_true",
-        help="skip the heat maps (default: off, PNG heat maps beside the CSV)",
+        help="skip the heat maps (without it, PNG heat maps beside the CSV)",
     )
     add_executor_arguments(p)
     p.set_defaults(func=main)
