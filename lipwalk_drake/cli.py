@@ -44,12 +44,8 @@ exit status: 0 success, 1 the robot fell, 2 bad input (one line names it), 130 i
 
 
 class _HelpFormatter(argparse.HelpFormatter):
-    """Wraps one-line descriptions, keeps multi-line text (the epilog) as written, and shows
-    every option's default.
-
-    An option whose help already says its default ("default ...") is left as written; a flag
-    shows "(default: off)", a repeatable option "(default: none)".
-    """
+    """Wraps one-line descriptions, keeps multi-line text (the epilog) as written, and appends
+    every option's default as the parser holds it (:func:`default_note`)."""
 
     def _fill_text(self, text: str, width: int, indent: str) -> str:
         if "\n" in text:
@@ -57,18 +53,26 @@ class _HelpFormatter(argparse.HelpFormatter):
         return super()._fill_text(text, width, indent)
 
     def _get_help_string(self, action: argparse.Action) -> str:
-        text = action.help or ""
-        if "default" in text or action.default is argparse.SUPPRESS:
-            return text
-        if action.required or (not action.option_strings and action.nargs not in ("?", "*")):
-            return text  # a required option or positional has no default
-        if isinstance(action, (argparse._StoreTrueAction, argparse._VersionAction)):
-            return text if isinstance(action, argparse._VersionAction) else f"{text} (default: off)"
-        if isinstance(action, argparse._HelpAction):
-            return text
-        if action.default in (None, []):
-            return f"{text} (default: none)"
-        return f"{text} (default: %(default)s)"
+        return (action.help or "") + default_note(action)
+
+
+def default_note(action: argparse.Action) -> str:
+    """What ``--help`` appends to the help of ``action``: its default, from the parser.
+
+    Nothing for ``--help`` (default SUPPRESS), a required option or a positional that must be
+    given; " (default: off)" for a flag; for no value (None or an empty list) " (default:
+    none)", unless the help says itself what happens then, as "(default: ...)" (e.g. "the
+    scenario's"); any other default is argparse's own ``%(default)s``, never written by hand.
+    """
+    if action.default is argparse.SUPPRESS or action.required:
+        return ""
+    if not action.option_strings and action.nargs not in ("?", "*"):
+        return ""
+    if action.nargs == 0:  # a flag
+        return " (default: on)" if action.default else " (default: off)"
+    if action.default is None or action.default == []:
+        return "" if "(default: " in (action.help or "") else " (default: none)"
+    return " (default: %(default)s)"
 
 
 def _version() -> str:
@@ -101,43 +105,19 @@ def _non_negative_int(text: str) -> int:
     return value
 
 
-def _port(text: str) -> int:
-    value = _non_negative_int(text)
-    if value != 0 and not 1024 <= value <= 65535:
-        raise argparse.ArgumentTypeError(f"{value} is out of range: 0 (any free) or 1024-65535")
-    return value
-
-
-def _non_negative_float(text: str) -> float:
-    import math
-
-    try:
-        value = float(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number") from None
-    if not (math.isfinite(value) and value >= 0):
-        raise argparse.ArgumentTypeError(f"{value} is out of range: must be >= 0 and finite")
-    return value
-
-
-def _positive_float(text: str) -> float:
-    value = _non_negative_float(text)
-    if value <= 0:
-        raise argparse.ArgumentTypeError(f"{value} is out of range: must be > 0")
-    return value
-
-
 def _scenario_argument(p: argparse.ArgumentParser) -> None:
     p.add_argument(
         "scenario",
         nargs="?",
         default=str(DEFAULT_SCENARIO.stem),
         metavar="SCENARIO",
-        help="scenario YAML file, or a bare name looked up in diagrams/ (default paper_edes05)",
+        help="scenario YAML file, or a bare name looked up in diagrams/",
     )
 
 
 def _parser() -> argparse.ArgumentParser:
+    from lipwalk_drake.live import DEFAULTS as LIVE
+
     fmt = _HelpFormatter
     p = argparse.ArgumentParser(
         prog="lipwalk", description=DESCRIPTION, epilog=EPILOG, formatter_class=fmt
@@ -161,12 +141,13 @@ def _parser() -> argparse.ArgumentParser:
         type=Path,
         default=None,
         metavar="DIR",
-        help="output folder (default out/<scenario name>)",
+        help="output folder (default: out/<scenario name>)",
     )
     add_override_argument(r)
     r.add_argument("--no-replay", action="store_true", help="skip the Meshcat recording")
     r.add_argument("--no-figures", action="store_true", help="skip DIR/figures/")
     r.add_argument("--quiet", action="store_true", help="no progress bar")
+    r.set_defaults(func=_cmd_run)
 
     c = sub.add_parser(
         "compare",
@@ -190,7 +171,7 @@ def _parser() -> argparse.ArgumentParser:
         type=Path,
         default=None,
         metavar="DIR",
-        help="output folder (default out/compare_<names>)",
+        help="output folder (default: out/compare_<names>)",
     )
     add_override_argument(
         c, help="override applied to every scenario, e.g. --set duration=4 (repeatable)"
@@ -205,6 +186,7 @@ def _parser() -> argparse.ArgumentParser:
         'an empty string "" is the scenario as it is',
     )
     c.add_argument("--quiet", action="store_true", help="no progress bars")
+    c.set_defaults(func=_cmd_compare)
 
     d = sub.add_parser(
         "diagram",
@@ -219,7 +201,7 @@ def _parser() -> argparse.ArgumentParser:
         type=Path,
         default=None,
         metavar="DIR",
-        help="output folder (default out/<scenario name>)",
+        help="output folder (default: out/<scenario name>)",
     )
     add_override_argument(d)
     d.add_argument(
@@ -227,8 +209,9 @@ def _parser() -> argparse.ArgumentParser:
         type=_non_negative_int,
         default=None,
         metavar="LEVELS",
-        help="how many levels of subdiagrams to expand, >= 0 (default all)",
+        help="how many levels of subdiagrams to expand, >= 0 (default: all)",
     )
+    d.set_defaults(func=_cmd_diagram)
 
     s = sub.add_parser(
         "show-config",
@@ -239,6 +222,7 @@ def _parser() -> argparse.ArgumentParser:
     )
     _scenario_argument(s)
     add_override_argument(s)
+    s.set_defaults(func=_cmd_show_config)
 
     rp = sub.add_parser(
         "replay",
@@ -253,10 +237,11 @@ def _parser() -> argparse.ArgumentParser:
     rp.add_argument("--serve", action="store_true", help="serve DIR's files on localhost over HTTP")
     rp.add_argument(
         "--port",
-        type=_port,
+        type=int,
         default=0,
-        help="TCP port for --serve; 0 takes a free one (default 0)",
+        help="TCP port for --serve, 0 or 1024-65535; 0 takes a free one",
     )
+    rp.set_defaults(func=_cmd_replay)
 
     lv = sub.add_parser(
         "live",
@@ -273,51 +258,49 @@ def _parser() -> argparse.ArgumentParser:
     add_override_argument(lv)
     lv.add_argument(
         "--port",
-        type=_port,
-        default=None,
-        help="Meshcat TCP port; 0 takes the first free one of 7000-7099 "
-        "(default the scenario's output.meshcat_port, 0)",
+        type=int,
+        default=LIVE.port,
+        help="Meshcat TCP port, 0 or 1024-65535; 0 takes the first free one of 7000-7099 "
+        "(default: the scenario's output.meshcat_port)",
     )
     lv.add_argument(
         "--rate",
-        type=_non_negative_float,
-        default=1.0,
+        dest="realtime_rate",
+        type=float,
+        default=LIVE.realtime_rate,
         metavar="FACTOR",
-        help="target speed as a multiple of real time [-]; 0 runs as fast as possible",
+        help="target speed as a multiple of real time [-], >= 0; 0 runs as fast as possible",
     )
     lv.add_argument(
         "--duration",
-        type=_positive_float,
+        type=float,
         default=None,
         metavar="SECONDS",
-        help="end after this much simulated time [s] (default: until Stop or Ctrl-C)",
+        help="end after this much simulated time [s], > 0 (default: until Stop or Ctrl-C)",
     )
-    lv.add_argument("--push-force", type=_non_negative_float, default=100.0, help="button push [N]")
     lv.add_argument(
-        "--push-duration", type=_positive_float, default=0.1, help="button push length [s]"
+        "--push-force", type=float, default=LIVE.push_force, help="button push [N], >= 0"
     )
+    lv.add_argument(
+        "--push-duration",
+        type=float,
+        default=LIVE.push_duration,
+        help=f"button push length [s], a whole number of {LIVE.poll_period:g} s polls",
+    )
+    lv.set_defaults(func=_cmd_live)
 
     from lipwalk_drake.analysis import basin_map, limit_cycle, study, suite, sweep
 
     for module in (sweep, suite, limit_cycle, study, basin_map):
         module.add_subparser(sub).formatter_class = fmt  # plain help, every default shown
+    for command in sub.choices.values():  # a bad argument's message names its option
+        flags = {a.dest: a.option_strings[-1] for a in command._actions if a.option_strings}
+        command.set_defaults(option_names=flags)
     return p
 
 
-def _writable(out: Path) -> bool:
-    """Whether output folder ``out`` can be written (nothing is created); says why not."""
-    from lipwalk_drake.outputs import OutputError, check_writable
-
-    try:
-        check_writable(out)
-    except OutputError as err:
-        print(f"lipwalk: {err}", file=sys.stderr)
-        return False
-    return True
-
-
 def _cmd_run(args: argparse.Namespace) -> int:
-    from lipwalk_drake.outputs import write_run
+    from lipwalk_drake.outputs import check_writable, write_run
     from lipwalk_drake.simulate import run
 
     overrides = list(args.overrides)
@@ -325,8 +308,7 @@ def _cmd_run(args: argparse.Namespace) -> int:
         overrides.append("output.meshcat=false")
     scenario = load_scenario(args.scenario, overrides)
     out = args.out if args.out is not None else Path("out") / scenario.name
-    if not _writable(out):
-        return 2
+    check_writable(out)  # an OutputError (exit 2) before anything is simulated
     result = run(scenario, progress=not args.quiet)
     written = write_run(result, out, figures=not args.no_figures)
     n = len(result.steps)
@@ -373,12 +355,11 @@ def _cmd_compare(args: argparse.Namespace) -> int:
 
 
 def _cmd_diagram(args: argparse.Namespace) -> int:
-    from lipwalk_drake.outputs import write_diagram
+    from lipwalk_drake.outputs import check_writable, write_diagram
 
     scenario = load_scenario(args.scenario, [*args.overrides, "output.meshcat=false"])
     out = args.out if args.out is not None else Path("out") / scenario.name
-    if not _writable(out):
-        return 2
+    check_writable(out)  # an OutputError (exit 2) before anything is written
     written, message = write_diagram(scenario, out, max_depth=args.max_depth)
     for kind, path in written.items():
         print(f"  {kind}: {path}")
@@ -398,8 +379,10 @@ def _cmd_show_config(args: argparse.Namespace) -> int:
 
 
 def _cmd_replay(args: argparse.Namespace) -> int:
+    from lipwalk_drake.live import check_port
     from lipwalk_drake.replay import open_replay, replay_file, serve_replay
 
+    check_port(args.port)
     try:
         html = replay_file(args.folder)
     except FileNotFoundError as err:
@@ -429,7 +412,7 @@ def _cmd_live(args: argparse.Namespace) -> int:
         args.scenario,
         list(args.overrides),
         duration=args.duration,
-        realtime_rate=args.rate,
+        realtime_rate=args.realtime_rate,
         port=args.port,
         push_force=args.push_force,
         push_duration=args.push_duration,
@@ -438,18 +421,9 @@ def _cmd_live(args: argparse.Namespace) -> int:
     return 0
 
 
-_COMMANDS = {
-    "run": _cmd_run,
-    "compare": _cmd_compare,
-    "diagram": _cmd_diagram,
-    "show-config": _cmd_show_config,
-    "replay": _cmd_replay,
-    "live": _cmd_live,
-}
-
-
 def main(argv: list[str] | None = None) -> int:
     """Entry point of the ``lipwalk`` console script; returns the exit status."""
+    from lipwalk_drake.live import ArgumentRangeError
     from lipwalk_drake.outputs import OutputError
 
     args = _parser().parse_args(argv)
@@ -460,9 +434,15 @@ def main(argv: list[str] | None = None) -> int:
     if drake_logger.getEffectiveLevel() < logging.WARNING:
         drake_logger.setLevel(logging.WARNING)
     try:
-        if hasattr(args, "func"):
-            return args.func(args)
-        return _COMMANDS[args.command](args)
+        return args.func(args)  # every command's parser sets its func
+    except ArgumentRangeError as err:  # named by its option, e.g. --rate for realtime_rate
+        option = args.option_names.get(err.argument, err.argument)
+        print(
+            f"lipwalk {args.command}: bad argument: {option} = {err.value!r} is out of range: "
+            f"{err.limit}",
+            file=sys.stderr,
+        )
+        return 2
     except ScenarioError as err:
         print(f"lipwalk: bad scenario: {err}", file=sys.stderr)
         return 2

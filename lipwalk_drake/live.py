@@ -10,8 +10,8 @@ The Meshcat page gets a slider and buttons (:class:`LiveControls`):
 * ``E_des [J/kg]``: the desired orbit energy, fed to the planner's ``desired_orbit_energy``
   input (what ``speed_commands`` drive in a scenario) -- the walking speed;
 * ``Push forward`` / ``Push backward``: a push of ``push_force`` N for ``push_duration`` s at
-  the torso COM (100 N x 0.1 s: the paper's push), added to the scenario's own pushes by the
-  push source, so it shows in the logged ``push`` like a scheduled one;
+  the torso COM (by default the paper's push, :data:`DEFAULTS`), added to the scenario's own
+  pushes by the push source, so it shows in the logged ``push`` like a scheduled one;
 * ``Reset``: back to the initial state (after a fall, the walk waits for it);
 * ``Camera: follow / free``: keep the camera beside the robot, or leave it to the mouse;
 * ``Stop``: end the session (as Ctrl-C does).
@@ -19,6 +19,10 @@ The Meshcat page gets a slider and buttons (:class:`LiveControls`):
 For tests and scripts, :func:`start_live` returns the :class:`LiveSession` without running it;
 ``session.advance_to(t)`` steps it (``realtime_rate=0``: as fast as possible), and the buttons
 can be pressed through Meshcat's API in between. Units: s, N, J/kg.
+
+The defaults of every argument are :data:`DEFAULTS` (``lipwalk live --help`` shows them); a bad
+argument raises :class:`ArgumentRangeError` (:func:`check_live_arguments`) before any server is
+started.
 """
 
 from __future__ import annotations
@@ -47,9 +51,14 @@ from lipwalk_drake.scenario import Scenario, ScenarioError, load_scenario
 
 __all__ = [
     "BUTTONS",
+    "DEFAULTS",
     "SLIDER",
+    "ArgumentRangeError",
     "LiveControls",
+    "LiveDefaults",
     "LiveSession",
+    "check_live_arguments",
+    "check_port",
     "e_des_range",
     "live",
     "start_live",
@@ -69,6 +78,104 @@ BUTTONS = {PUSH_FORWARD: "KeyF", PUSH_BACKWARD: "KeyB", RESET: "KeyR", STOP: "",
 _TIME_TOL = 1e-9
 # Discrete state of LiveControls.
 _E, _START, _FX, _FWD, _BWD = range(5)
+
+
+@dc.dataclass(frozen=True)
+class LiveDefaults:
+    """The defaults of live mode: the one home that :class:`LiveControls`, :class:`LiveSession`,
+    :func:`start_live`, :func:`live` and ``lipwalk live`` (its ``--help``) read.
+
+    Attributes:
+        port: Meshcat TCP port; None: the scenario's ``output.meshcat_port`` (0: the first free
+            one of 7000-7099).
+        realtime_rate: target speed as a multiple of real time [-]; 0: as fast as possible.
+        push_force: each push button's force [N] (the paper's push).
+        push_duration: its length [s], a whole number of poll periods.
+        poll_period: how often the controls read Meshcat's slider and buttons [s].
+        slider_step: the E_des slider's step [J/kg] (its range: :func:`e_des_range`).
+        keep_log: the logs are cleared once they span this long [s] (bounded memory).
+        chunk: simulated time between two looks at the page's buttons [s].
+    """
+
+    port: int | None = None
+    realtime_rate: float = 1.0
+    push_force: float = 100.0
+    push_duration: float = 0.1
+    poll_period: float = 0.01
+    slider_step: float = 0.01
+    keep_log: float = 60.0
+    chunk: float = 0.05
+
+
+#: The defaults of live mode.
+DEFAULTS = LiveDefaults()
+#: The TCP ports a server may be asked for, besides 0 (any free one).
+PORTS = (1024, 65535)
+
+
+class ArgumentRangeError(ValueError):
+    """An argument of live mode (or a local server's port) outside its range; not a scenario
+    field (those raise ScenarioError). ``argument`` is its name (the keyword argument, also the
+    command line option's dest), ``value`` the value given, ``limit`` the allowed range."""
+
+    def __init__(self, argument: str, value: object, limit: str) -> None:
+        self.argument = argument
+        self.value = value
+        self.limit = limit
+        super().__init__(f"{argument} = {value!r} is out of range: {limit}")
+
+
+def check_port(port: int | None, argument: str = "port") -> None:
+    """Reject a TCP port other than None (the default), 0 (any free one) and 1024-65535.
+
+    Raises:
+        ArgumentRangeError: naming ``argument``, the port and the range.
+    """
+    if port is None:
+        return
+    ok = isinstance(port, int) and not isinstance(port, bool)
+    if not (ok and (port == 0 or PORTS[0] <= port <= PORTS[1])):
+        raise ArgumentRangeError(argument, port, f"0 (any free) or {PORTS[0]}-{PORTS[1]}")
+
+
+def check_live_arguments(
+    *,
+    port: int | None = DEFAULTS.port,
+    realtime_rate: float = DEFAULTS.realtime_rate,
+    push_force: float = DEFAULTS.push_force,
+    push_duration: float = DEFAULTS.push_duration,
+    keep_log: float = DEFAULTS.keep_log,
+    duration: float | None = None,
+    period: float = DEFAULTS.poll_period,
+) -> None:
+    """The one check of live mode's arguments (units of :class:`LiveDefaults`; ``duration``
+    [s] of :func:`live`, None: no end; ``period`` the poll period [s]).
+
+    Raises:
+        ArgumentRangeError: on the first argument out of range, naming it and its limit.
+    """
+    check_port(port)
+
+    def need(ok: bool, argument: str, value: float, limit: str) -> None:
+        if not ok:
+            raise ArgumentRangeError(argument, value, limit)
+
+    finite = "must be >= 0 and finite"
+    need(
+        math.isfinite(realtime_rate) and realtime_rate >= 0, "realtime_rate", realtime_rate, finite
+    )
+    need(math.isfinite(push_force) and push_force >= 0, "push_force", push_force, finite)
+    need(0 < push_duration < math.inf, "push_duration", push_duration, "must be > 0 s, finite")
+    steps = push_duration / period
+    need(
+        abs(steps - round(steps)) <= 1e-6,
+        "push_duration",
+        push_duration,
+        f"a whole number of poll periods ({period:g} s): the push starts and ends at a poll",
+    )
+    need(0 < keep_log < math.inf, "keep_log", keep_log, "must be > 0 s, finite")
+    if duration is not None:
+        need(0 < duration < math.inf, "duration", duration, "must be > 0 s, finite")
 
 
 def e_des_range(scenario: Scenario) -> tuple[float, float]:
@@ -101,8 +208,12 @@ class LiveControls(LeafSystem):
     Args:
         meshcat: where the slider and buttons are added (:data:`SLIDER`, :data:`BUTTONS`).
         e_des: the slider's initial value [J/kg]; e_range: its (min, max) [J/kg].
-        push_force: the buttons' push [N]; push_duration: its length [s].
-        period: poll period [s].
+        push_force: the buttons' push [N]; push_duration: its length [s], a whole number of
+            poll periods.
+        period: poll period [s]. Defaults: :data:`DEFAULTS`.
+
+    Raises:
+        ArgumentRangeError: a push out of range (:func:`check_live_arguments`).
     """
 
     def __init__(
@@ -111,20 +222,16 @@ class LiveControls(LeafSystem):
         *,
         e_des: float,
         e_range: tuple[float, float],
-        push_force: float = 100.0,
-        push_duration: float = 0.1,
-        period: float = 0.01,
+        push_force: float = DEFAULTS.push_force,
+        push_duration: float = DEFAULTS.push_duration,
+        period: float = DEFAULTS.poll_period,
     ) -> None:
         super().__init__()
+        check_live_arguments(push_force=push_force, push_duration=push_duration, period=period)
         self.set_name("live_controls")
         self._meshcat = meshcat
         self._force = float(push_force)
         self._duration = float(push_duration)
-        if abs(self._duration / period - round(self._duration / period)) > 1e-6:
-            raise ValueError(
-                f"push_duration = {push_duration!r} s must be a whole number of poll periods "
-                f"({period:g} s): the push starts and ends at a poll"
-            )
         # A server used before (a notebook cell run again) may still hold this page's controls.
         meshcat.DeleteSlider(SLIDER, strict=False)
         for name in BUTTONS:
@@ -134,7 +241,7 @@ class LiveControls(LeafSystem):
             SLIDER,
             min=lo,
             max=hi,
-            step=0.01,
+            step=DEFAULTS.slider_step,
             value=min(max(e_des, lo), hi),
             decrement_keycode="ArrowLeft",
             increment_keycode="ArrowRight",
@@ -210,7 +317,7 @@ class LiveSession:
     simulator: Simulator
     meshcat: Meshcat
     url: str
-    keep_log: float = 60.0
+    keep_log: float = DEFAULTS.keep_log
     fell: tuple[float, str] | None = None
     _clicks: dict[str, int] = dc.field(default_factory=dict)
     _follow: bool = True
@@ -284,7 +391,7 @@ class LiveSession:
         self,
         duration: float | None = None,
         *,
-        chunk: float = 0.05,
+        chunk: float = DEFAULTS.chunk,
         echo: Callable[[str], None] | None = None,
     ) -> LiveSession:
         """Walk until Stop, Ctrl-C (or a notebook's interrupt), or ``duration`` simulated s.
@@ -339,11 +446,11 @@ def start_live(
     overrides: Sequence[str] = (),
     *,
     meshcat: Meshcat | None = None,
-    port: int | None = None,
-    realtime_rate: float = 1.0,
-    push_force: float = 100.0,
-    push_duration: float = 0.1,
-    keep_log: float = 60.0,
+    port: int | None = DEFAULTS.port,
+    realtime_rate: float = DEFAULTS.realtime_rate,
+    push_force: float = DEFAULTS.push_force,
+    push_duration: float = DEFAULTS.push_duration,
+    keep_log: float = DEFAULTS.keep_log,
 ) -> LiveSession:
     """Build a live session (nothing simulated yet): the diagram with :class:`LiveControls`.
 
@@ -355,10 +462,19 @@ def start_live(
         realtime_rate: target multiple of real time (1: real time; 0: as fast as possible).
         push_force: each button's push [N]; push_duration: its length [s].
         keep_log: the logs are cleared once they span this long [s] (bounded memory).
+        Defaults: :data:`DEFAULTS`.
 
     Raises:
-        ScenarioError: a bad scenario or argument (before any server is started).
+        ArgumentRangeError: an argument out of range (before anything is loaded or started).
+        ScenarioError: a bad scenario (before any server is started).
     """
+    check_live_arguments(
+        port=port,
+        realtime_rate=realtime_rate,
+        push_force=push_force,
+        push_duration=push_duration,
+        keep_log=keep_log,
+    )
     if not isinstance(scenario, Scenario):
         scenario = load_scenario(scenario, list(overrides))
     elif overrides:
@@ -366,12 +482,6 @@ def start_live(
 
         scenario = apply_overrides(scenario, list(overrides))
         validate(scenario)
-    _check(realtime_rate >= 0 and math.isfinite(realtime_rate), "realtime rate", realtime_rate)
-    _check(push_force >= 0 and math.isfinite(push_force), "push force [N]", push_force)
-    _check(0 < push_duration < math.inf, "push duration [s]", push_duration)
-    _check(keep_log > 0, "keep_log [s]", keep_log)
-    if port is not None:
-        _check(port == 0 or 1024 <= port <= 65535, "port", port, "0 (any free) or 1024-65535")
     if scenario.controller.mode == "hold":
         raise ScenarioError(
             "controller.mode = 'hold' has no planner to steer: live mode needs a walking "
@@ -387,7 +497,7 @@ def start_live(
         e_range=e_des_range(scenario),
         push_force=push_force,
         push_duration=push_duration,
-        period=0.01,
+        period=DEFAULTS.poll_period,
     )
     built = build_diagram(scenario, meshcat=meshcat, commands=controls)
     simulator = make_simulator(built)
@@ -420,28 +530,35 @@ def start_live(
     return session
 
 
-def _check(ok: bool, what: str, value: object, limit: str = "must be >= 0 and finite") -> None:
-    if not ok:
-        raise ScenarioError(f"{what} = {value!r} is out of range: {limit}")
-
-
 def live(
     scenario: Scenario | str | Path = "paper_edes05",
     overrides: Sequence[str] = (),
     *,
     duration: float | None = None,
-    realtime_rate: float = 1.0,
-    port: int | None = None,
-    push_force: float = 100.0,
-    push_duration: float = 0.1,
+    realtime_rate: float = DEFAULTS.realtime_rate,
+    port: int | None = DEFAULTS.port,
+    push_force: float = DEFAULTS.push_force,
+    push_duration: float = DEFAULTS.push_duration,
     echo: Callable[[str], None] | None = None,
 ) -> LiveSession:
     """Walk ``scenario`` live in Meshcat until Stop, Ctrl-C / interrupt, or ``duration`` s.
 
     Prints the URL to open and what the controls do, then runs (see :class:`LiveSession`).
     Returns the session: ``session.log()`` holds the walk since the start, the last reset or
-    the last trim of the logs (at most ``keep_log`` s).
+    the last trim of the logs (at most ``keep_log`` s). Arguments as :func:`start_live`'s;
+    ``duration`` [s] > 0, None: until Stop or Ctrl-C.
+
+    Raises:
+        ArgumentRangeError: an argument out of range; ScenarioError: a bad scenario (both
+            before any server is started).
     """
+    check_live_arguments(
+        port=port,
+        realtime_rate=realtime_rate,
+        push_force=push_force,
+        push_duration=push_duration,
+        duration=duration,
+    )
     session = start_live(
         scenario,
         overrides,

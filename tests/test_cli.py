@@ -169,14 +169,52 @@ def _help(*args) -> str:
 
 
 OUR_COMMANDS = ("run", "compare", "diagram", "show-config", "replay", "live")
-ANALYSIS_COMMANDS = ("sweep", "suite", "limit-cycle", "study")
+ANALYSIS_COMMANDS = ("sweep", "suite", "limit-cycle", "study", "basin")
 
 
 def _option_help(text: str, option: str) -> str:
-    """The help block of ``option`` in a rendered ``--help`` (options section only)."""
-    blocks = re.split(r"\n(?=  -)", text.split("\noptions:\n", 1)[1])
+    """The help block of ``option`` (an option string, or a positional's metavar) in a rendered
+    ``--help``, its lines joined by single spaces."""
+    body = text.split("\npositional arguments:\n", 1)[-1]
+    body = body.split("\noptions:\n", 1) if "\noptions:\n" in body else [body]
+    blocks = [b for part in body for b in re.split(r"\n(?=  \S)", part)]
     (block,) = [b for b in blocks if re.match(rf"\s+(-\w, )?{re.escape(option)}\b", b)]
-    return block
+    return " ".join(block.split())
+
+
+def _subparser(command: str, parser=None):
+    from lipwalk_drake.cli import _parser
+
+    parser = _parser() if parser is None else parser
+    return next(a for a in parser._actions if a.dest == "command").choices[command]
+
+
+def _stale_defaults(command, text: str) -> list[str]:
+    """Every option of the argparse parser ``command`` whose rendered help ``text`` does not show
+    the parser's own default, or that writes a default of its own by hand."""
+    import argparse
+
+    bad = []
+    for action in command._actions:
+        if action.default is argparse.SUPPRESS:  # --help
+            continue
+        name = action.option_strings[-1] if action.option_strings else action.metavar
+        if not action.option_strings and action.nargs not in ("?", "*"):
+            continue  # a positional that must be given
+        block = _option_help(text, name)
+        written = (action.help or "").lower()
+        if action.required:
+            ok = "required" in block
+        elif action.nargs == 0:  # a flag
+            ok = "default" not in written and block.endswith("(default: off)")
+        elif action.default is None or action.default == []:
+            # "none", or what the help says happens without the option
+            ok = "(default: " in block
+        else:  # the parser's own default, and no other
+            ok = "default" not in written and block.endswith(f"(default: {action.default})")
+        if not ok:
+            bad.append(f"{name}: default {action.default!r}, help {block!r}")
+    return bad
 
 
 def test_top_level_help_is_plain_text_not_a_docstring():
@@ -192,20 +230,61 @@ def test_top_level_help_is_plain_text_not_a_docstring():
 
 
 @pytest.mark.parametrize("command", OUR_COMMANDS + ANALYSIS_COMMANDS)
-def test_every_option_shows_its_default_and_no_rst(command):
-    from lipwalk_drake.cli import _parser
-
+def test_every_option_shows_the_parsers_own_default_and_no_rst(command):
     text = _help(command)
     assert "``" not in text
-    sub = next(a for a in _parser()._actions if a.dest == "command").choices[command]
-    for action in sub._actions:
-        if action.dest == "help" or not action.option_strings:
-            continue
-        if action.required:  # e.g. suite --seed: says so instead
-            assert "required" in _option_help(text, action.option_strings[-1]), action
-            continue
-        # the rendered help of this option says its default
-        assert "default" in _option_help(text, action.option_strings[-1]), (command, action)
+    assert _stale_defaults(_subparser(command), text) == []
+
+
+def test_the_default_check_catches_a_stale_or_missing_default():
+    """The check above fails on a hand-written default that is no longer the parser's, and on
+    an option whose default is not shown."""
+    import argparse
+    import contextlib
+    import io
+
+    from lipwalk_drake.cli import _HelpFormatter
+
+    p = argparse.ArgumentParser(prog="x", formatter_class=_HelpFormatter)
+    sub = p.add_subparsers(dest="command")
+    c = sub.add_parser("c", formatter_class=_HelpFormatter)
+    c.add_argument("--after", type=float, default=2.5, help="first step after [s] (default 2)")
+    c.add_argument("--post", type=float, default=3.0, help="time after the push [s]")
+    plain = sub.add_parser("plain")  # no formatter: no default is shown
+    plain.add_argument("--post", type=float, default=3.0, help="time after the push [s]")
+
+    def rendered(parser) -> str:
+        buf = io.StringIO()
+        with contextlib.redirect_stdout(buf), contextlib.suppress(SystemExit):
+            parser.parse_args(["--help"])
+        return buf.getvalue()
+
+    assert _option_help(rendered(c), "--post") == "--post POST time after the push [s] " + (
+        "(default: 3.0)"
+    )
+    assert [b.split(":")[0] for b in _stale_defaults(c, rendered(c))] == ["--after"]
+    assert [b.split(":")[0] for b in _stale_defaults(plain, rendered(plain))] == ["--post"]
+
+
+def test_live_defaults_have_one_home():
+    """lipwalk live's options and live.start_live / live.live take their defaults from
+    live.DEFAULTS, and --help shows them."""
+    import inspect
+
+    from lipwalk_drake import live
+
+    sub = _subparser("live")
+    defaults = {a.dest: a.default for a in sub._actions}
+    text = _help("live")
+    for key in ("port", "realtime_rate", "push_force", "push_duration"):
+        assert defaults[key] == getattr(live.DEFAULTS, key), key
+        for function in (live.start_live, live.live):
+            assert inspect.signature(function).parameters[key].default == defaults[key]
+    assert _option_help(text, "--push-force").endswith(f"(default: {live.DEFAULTS.push_force})")
+    assert _option_help(text, "--rate").endswith(f"(default: {live.DEFAULTS.realtime_rate})")
+    controls = inspect.signature(live.LiveControls.__init__).parameters
+    assert controls["push_force"].default == live.DEFAULTS.push_force
+    assert controls["period"].default == live.DEFAULTS.poll_period
 
 
 def test_numeric_options_name_their_unit():
@@ -297,8 +376,12 @@ def test_rerun_without_replay_leaves_only_its_own_outputs(short_run, tmp_path):
         ("show-config", "nosuch"),
         ("live", "--set", "planner.e_dez=0.3"),
         ("live", "--rate", "-1"),
+        ("live", "--port", "80"),
+        ("live", "--push-duration", "0.105"),
+        ("live", "--duration", "0"),
         ("live", "bare_plant_hold"),
         ("replay", "nosuch"),
+        ("replay", ".", "--serve", "--port", "70000"),
     ],
     ids=lambda a: " ".join(a),
 )
@@ -307,6 +390,43 @@ def test_failed_commands_exit_2_and_create_nothing(args, tmp_path):
     assert proc.returncode == 2, proc.stdout + proc.stderr
     assert "Traceback" not in proc.stderr
     assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (("live", "--rate", "-1"), "--rate = -1.0 is out of range: must be >= 0 and finite"),
+        (("live", "--rate", "nan"), "--rate = nan is out of range: must be >= 0 and finite"),
+        (("live", "--port", "80"), "--port = 80 is out of range: 0 (any free) or 1024-65535"),
+        (("live", "--push-force", "-5"), "--push-force = -5.0 is out of range: must be >= 0"),
+        (("live", "--push-duration", "0.105"), "a whole number of poll periods (0.01 s)"),
+        (("live", "--duration", "0"), "--duration = 0.0 is out of range: must be > 0 s"),
+        (("replay", ".", "--port", "70000"), "--port = 70000 is out of range: 0 (any free)"),
+    ],
+    ids=lambda a: " ".join(a) if isinstance(a, tuple) else "",
+)
+def test_a_live_or_server_argument_out_of_range_is_one_line_naming_the_option(args, message):
+    """Not a scenario error: the option, its value and its limit, in one line, before anything
+    starts (the live checks are live.check_live_arguments, also for Python callers)."""
+    proc = lipwalk(*args)
+    assert proc.returncode == 2
+    (line,) = proc.stderr.strip().splitlines()
+    assert line.startswith(f"lipwalk {args[0]}: bad argument: --") and message in line, line
+    assert "scenario" not in line and proc.stdout == ""
+
+
+def test_start_live_rejects_a_bad_argument_before_it_starts_a_server():
+    from lipwalk_drake import live
+
+    for kwargs, argument in (
+        ({"realtime_rate": -1.0}, "realtime_rate"),
+        ({"port": 65536}, "port"),
+        ({"push_duration": 0.0}, "push_duration"),
+        ({"keep_log": 0.0}, "keep_log"),
+    ):
+        with pytest.raises(live.ArgumentRangeError) as err:
+            live.start_live("paper_edes05", meshcat=None, **kwargs)  # a server would be made
+        assert err.value.argument == argument and str(err.value).startswith(f"{argument} = ")
 
 
 def test_show_config_prints_every_field_resolved_and_loads_back(tmp_path):
