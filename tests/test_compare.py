@@ -168,16 +168,28 @@ def test_compare_table_matches_each_runs_summary(compared):
         summary = json.loads((folder / "summary.json").read_text())
         by_duration[summary["scenario"]["duration"]] = (folder, summary)
     assert sorted(by_duration) == [0.3, 1.2]
+    mu = 0.4  # diagrams/bare_plant_hold.yaml's contact.mu
     for row in table:
         duration = float(re.search(r"duration=([\d.]+)", row["label"]).group(1))
         folder, summary = by_duration[duration]
-        assert int(row["falls"]) == int(summary["fell"])
-        assert int(row["steps"]) == len(summary["steps"])
+        # the hold controller has no planner: the right leg stays the stance leg, no step
+        assert int(row["steps"]) == 0 and summary["steps"] == []
         log = np.load(folder / "log.npz")
         t, x = log["t"], log["hip_xy"][:, 0]
+        assert x[0] == 0.0  # Table 2: the hip starts over the stance foot at x = 0
         # runs shorter than 3 s: the last 3 s are the whole run
-        assert float(row["speed_last_3s [m/s]"]) == pytest.approx((x[-1] - x[0]) / (t[-1] - t[0]))
+        assert float(row["speed_last_3s [m/s]"]) == pytest.approx(x[-1] / t[-1])
         assert float(row["peak_torque [N*m]"]) == pytest.approx(np.max(np.abs(log["tau"])))
+        # the PD starts on its targets at rest: no torque at t = 0
+        assert np.all(log["tau"][0] == 0.0)
+        # Coulomb friction: the stance force never leaves the cone |Fx| <= mu Fz
+        assert float(row["mu"]) == mu
+        assert float(row["peak_friction_ratio"]) <= mu + 1e-9
+        if duration == 1.2:  # it fell, and stop_on_fall ended the log there
+            assert 0.3 < float(row["fall_time [s]"]) < 1.2
+            assert t[-1] == pytest.approx(float(row["fall_time [s]"]), abs=2e-3)
+        else:
+            assert row["fall_time [s]"] == "" and t[-1] == pytest.approx(0.3)
     # The bare plant tips over at about 0.85 s: standing at 0.3 s, fallen by 1.2 s.
     falls = {row["label"]: int(row["falls"]) for row in table}
     assert falls == {
@@ -209,6 +221,11 @@ def test_compare_writes_overlaid_figures(compared):
             assert (out / "figures" / f"{name}.{ext}").stat().st_size > 1000
     svg = (out / "figures" / "orbit_energy.svg").read_text()
     assert "duration=0.3" in svg and "duration=1.2" in svg  # both runs in one legend
+    # the limits drawn are the scenario's (bare_plant_hold: mu 0.4, torque limit 150 N*m), once
+    friction = (out / "figures" / "friction.svg").read_text()
+    assert friction.count("μ = 0.4") == 1
+    torques = (out / "figures" / "torques.svg").read_text()
+    assert torques.count("limit ±150 N·m") == 1
 
 
 def test_compare_loads_run_folders(compared, tmp_path):

@@ -92,8 +92,17 @@ def test_small_study_runs_once_and_resumes(tmp_path):
     ex = CountingExecutor()
     rows = study.run_study(factors, tmp_path, duration=0.4, executor=ex, progress=False)
     assert ex.n == 2 and [r["approx"] for r in rows] == ["sap", "lagged"]
-    assert all(r["time_step"] == "0.002" for r in rows)
-    # the study's numbers are the direct run's
+    for r in rows:
+        assert r["time_step"] == "0.002" and r["fell"] == "0"  # 0.4 s of walking: no fall
+        # Coulomb friction keeps the stance force in the cone, mu = 0.4: the foot sticks
+        assert float(r["mu"]) == 0.4 and float(r["peak_friction_ratio"]) <= 0.4 + 1e-9
+        assert float(r["max_slip"]) < 1e-3
+        # the planner tracks max(E_des = 0.5, e_floor = 0.15) J/kg
+        assert float(r["e_target"]) == 0.5
+        # the push ends at 2.6 s, so the error counts stances from 2.6 + 1.5 s: none in 0.4 s
+        assert r["planner_energy_error"] == "nan"
+    # each row is its own combination: the lagged row is the direct run with those settings
+    # (the two approximations give different contact forces, so a row of the wrong one fails)
     direct = run(
         load_scenario(
             "paper_edes05",
@@ -106,8 +115,11 @@ def test_small_study_runs_once_and_resumes(tmp_path):
         ),
         progress=False,
     )
-    assert rows[1]["steps"] == str(len(direct.steps))
-    assert rows[1]["fell"] == str(int(direct.fell))
+    from lipwalk_drake.analysis.measures import measure
+
+    ratio = measure(direct.arrays, 0.0)["peak_friction_ratio"]
+    assert float(rows[1]["peak_friction_ratio"]) == pytest.approx(ratio, rel=1e-9)
+    assert float(rows[0]["peak_friction_ratio"]) != pytest.approx(ratio, rel=1e-9)
     md = (tmp_path / "study.md").read_text()
     assert md.count("| paper_edes05 | point |") == 2
     ex = CountingExecutor()
