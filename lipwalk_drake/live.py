@@ -568,17 +568,20 @@ def live(
         push_duration=push_duration,
     )
     say = echo if echo is not None else print
-    say(
-        f"Meshcat live walk of {session.scenario.name}: open {session.url} in a browser.\n"
-        f"  slider {SLIDER!r}: the desired orbit energy (the walking speed)\n"
-        f"  {PUSH_FORWARD!r} / {PUSH_BACKWARD!r} (keys F / B): {push_force:g} N for "
-        f"{push_duration:g} s at the torso\n"
-        f"  {RESET!r} (R) restarts, {CAMERA!r} (C), {STOP!r} or Ctrl-C ends"
-        + ("" if duration is None else f"; ends by itself at t = {duration:g} s")
-    )
+    # Ctrl-C as soon as the URL is shown is a stop before the walk, also when it lands while
+    # the lines are still being written (the URL can be read, and a page opened, before print
+    # returns: on a busy machine the interrupt is then raised as it returns).
     try:
+        say(
+            f"Meshcat live walk of {session.scenario.name}: open {session.url} in a browser.\n"
+            f"  slider {SLIDER!r}: the desired orbit energy (the walking speed)\n"
+            f"  {PUSH_FORWARD!r} / {PUSH_BACKWARD!r} (keys F / B): {push_force:g} N for "
+            f"{push_duration:g} s at the torso\n"
+            f"  {RESET!r} (R) restarts, {CAMERA!r} (C), {STOP!r} or Ctrl-C ends"
+            + ("" if duration is None else f"; ends by itself at t = {duration:g} s")
+        )
         sys.stdout.flush()
-    except KeyboardInterrupt:  # Ctrl-C as soon as the URL is shown: a stop before the walk
+    except KeyboardInterrupt:
         say(f"stopped at t = {session.time:.2f} s")
         return session
     return session.run(duration, echo=say)

@@ -123,6 +123,27 @@ def test_lipwalk_live_serves_until_ctrl_c():
     assert "stopped at t =" in out and "Traceback" not in err
 
 
+def test_ctrl_c_while_the_url_is_printed_is_a_stop_not_an_escape():
+    """The interrupt raised as the first lines are written (a Ctrl-C that the busy main thread
+    sees only as print returns) stops the session before the walk, as the docstring promises,
+    instead of leaving live() (lipwalk live then exited 130, not 0)."""
+    from lipwalk_drake import live
+
+    lines = []
+
+    def say(line: str) -> None:
+        lines.append(line)
+        if len(lines) == 1:
+            signal.raise_signal(signal.SIGINT)  # Python raises KeyboardInterrupt right here
+
+    try:
+        session = live.live("paper_edes05", ["pushes=[]"], realtime_rate=0.0, echo=say)
+    except KeyboardInterrupt:
+        pytest.fail("the Ctrl-C left live()")
+    assert "open http://localhost:" in lines[0]
+    assert lines[1:] == ["stopped at t = 0.00 s"] and session.time == 0.0
+
+
 @pytest.mark.slow
 def test_a_fall_stops_the_walk_until_reset():
     from pydrake.geometry import Meshcat
