@@ -119,6 +119,31 @@ def test_bare_plant_reference_is_the_same_physics_without_python():
     np.testing.assert_allclose(x_bare, x_full, rtol=0.0, atol=1e-12)
 
 
+def test_set_initial_state_puts_a_used_context_back_at_the_start():
+    """After a walk, set_initial_state (a live reset; make_simulator's start) gives t = 0, the
+    Table 2 state at rest and every other system's discrete state at its default."""
+    from lipwalk_drake.diagram import set_initial_state
+
+    built = build_diagram(load_scenario("paper_edes05", ["output.meshcat=false"]))
+    sim = make_simulator(built)
+    sim.AdvanceTo(0.3)
+    root = sim.get_mutable_context()
+    plant = built.plant
+    assert np.any(plant.GetVelocities(plant.GetMyContextFromRoot(root)) != 0.0)  # it moved
+    set_initial_state(built, root)
+    assert root.get_time() == 0.0
+    x = plant.GetPositionsAndVelocities(plant.GetMyContextFromRoot(root))
+    np.testing.assert_array_equal(x, np.concatenate([model.table2_positions(), np.zeros(7)]))
+    default = built.diagram.CreateDefaultContext()
+    for system in built.diagram.GetSystems():
+        if system is plant:
+            continue
+        mine, fresh = system.GetMyContextFromRoot(root), system.GetMyContextFromRoot(default)
+        for i in range(mine.num_discrete_state_groups()):
+            got, want = mine.get_discrete_state(i).value(), fresh.get_discrete_state(i).value()
+            np.testing.assert_array_equal(got, want, err_msg=system.get_name())
+
+
 def test_planner_outputs_the_hips_orbit_energy():
     """``hip_orbit_energy`` is eq (3) of the hip (y0 = H) about the planner's stance foot, also
     when the planner's own LIP point is the COM (its ``orbit_energy`` then differs)."""
@@ -141,9 +166,10 @@ def test_planner_outputs_the_hips_orbit_energy():
     assert abs(planner.GetOutputPort("orbit_energy").Eval(ctx)[0] - hip) > 1e-3
 
 
-def test_push_source_has_both_the_pushes_parameter_and_the_runtime_input():
-    """The scenario's pushes can be replaced (set_pushes: a sweep's saved state given another
-    push) and, with runtime_input=True, a runtime force is added (live mode)."""
+def test_push_source_has_both_the_compiled_schedule_and_the_runtime_input():
+    """The scenario's pushes, a compiled schedule (TrajectorySource -> Propeller), can be
+    replaced (set_pushes: a sweep's saved state given another push) and, with
+    runtime_input=True, the force on the runtime input is added (live mode)."""
     from lipwalk_drake.systems.push import TorsoPushSource
 
     s = load_scenario("paper_edes05", ["output.meshcat=false"])
@@ -160,7 +186,7 @@ def test_push_source_has_both_the_pushes_parameter_and_the_runtime_input():
     live.GetInputPort("runtime_push_W").FixValue(context, [-30.0, 5.0])
     assert list(port.Eval(context)) == [70.0, 5.0]
     live.set_pushes(context, [Push(force_x=-40.0, force_z=0.0, start=1.0, duration=0.1)])
-    assert list(port.Eval(context)) == [-70.0, 5.0]  # the parameter's push, plus the input
+    assert list(port.Eval(context)) == [-70.0, 5.0]  # the new schedule's push, plus the input
     context.SetTime(2.0)
     assert list(port.Eval(context)) == [-30.0, 5.0]
     forces = live.GetOutputPort("spatial_forces").Eval(context)  # along world x, along z
@@ -168,6 +194,35 @@ def test_push_source_has_both_the_pushes_parameter_and_the_runtime_input():
     assert all(list(f.p_BoBq_B) == [0.0, 0.0, model.TORSO_COM] for f in forces)
     with pytest.raises(ValueError):
         live.set_pushes(context, [])
+
+
+def test_set_pushes_refreshes_the_values_cached_downstream_of_the_push():
+    """set_pushes on the root context: a value computed from the push in another system (here a
+    Gain; in the walk the plant) is computed again, not served stale from its cache; the push
+    source's own subcontext is refused (its invalidation would not reach that value)."""
+    from pydrake.systems.framework import DiagramBuilder
+    from pydrake.systems.primitives import Gain
+
+    from lipwalk_drake.systems.push import TorsoPushSource
+
+    plant = build_diagram(load_scenario("paper_edes05", ["output.meshcat=false"])).plant
+    builder = DiagramBuilder()
+    push = builder.AddSystem(
+        TorsoPushSource(plant, [Push(force_x=100.0, force_z=0.0, start=1.0, duration=0.1)])
+    )
+    gain = builder.AddSystem(Gain(2.0, 2))
+    builder.Connect(push.GetOutputPort("push_force_W"), gain.get_input_port())
+    builder.ExportOutput(gain.get_output_port(), "doubled_push")
+    diagram = builder.Build()
+    root = diagram.CreateDefaultContext()
+    root.SetTime(1.05)
+    doubled = diagram.GetOutputPort("doubled_push")
+    assert list(doubled.Eval(root)) == [200.0, 0.0]  # now cached in the gain's subcontext
+    with pytest.raises(ValueError, match="root context"):
+        push.set_pushes(push.GetMyMutableContextFromRoot(root), [Push(force_x=-40.0)])
+    assert list(doubled.Eval(root)) == [200.0, 0.0]  # refused: the pushes did not change
+    push.set_pushes(root, [Push(force_x=-40.0, force_z=0.0, start=1.0, duration=0.1)])
+    assert list(doubled.Eval(root)) == [-80.0, 0.0]
 
 
 def test_push_schedule_equals_the_pushes_on_every_step_also_back_to_back():
