@@ -159,3 +159,43 @@ def test_a_motion_outside_the_friction_cone_is_not_accurate():
     over = np.tile([lim.mu * lam[1] + 5.0, lam[1]], (n, 1))
     bad = bm.check_motion(bm.Motion([dc_replace(seg, lam=over)], [], 0.0), lim, 1.0)
     assert bad["knot_cone_excess"] == pytest.approx(5.0) and not bad["accurate"]
+
+
+# --- the map's bookkeeping (no solver) ---------------------------------------------------------
+
+
+def _walk_log(n: int = 4001) -> dict:
+    """A hand-made 1 ms log: stance changes every 0.4 s (touchdowns at 0.4, 0.8, ... s), a
+    stance foot at x = 1 m and the COM 0.2 + 0.5 (t - 2) [m] ahead of it (0.5 m/s)."""
+    k = np.arange(n)
+    t = k * 1e-3
+    com = np.stack([1.0 + 0.2 + 0.5 * (t - 2.0), np.full(n, 0.6)], axis=1)
+    return {"t": t, "stance": (k // 400) % 2, "com_xy": com, "stance_foot_x": np.full(n, 1.0)}
+
+
+def test_the_lip_bound_is_the_sweeps_from_one_lip_reference():
+    """basin_map.lip_bound and the sweep's reference task share measures.lip_reference: the
+    planner's COM LIP of paper_edes05 (z0 = com_height = 0.61 m, X = 0.8 mu z0), by hand."""
+    from lipwalk_drake.analysis.basin_map import lip_bound
+    from lipwalk_drake.analysis.measures import lip_reference
+    from lipwalk_drake.scenario import load_scenario
+
+    sc = load_scenario("paper_edes05")
+    a = _walk_log()
+    ref = lip_reference(a, 2.0, 2.4, sc)
+    z0, X, g = 0.61, 0.8 * 0.4 * 0.61, 9.81
+    assert ref["z0"] == pytest.approx(z0) and ref["X"] == pytest.approx(X)
+    r = np.exp(-0.25 / np.sqrt(z0 / g))  # planner.t_min = 0.25 s
+    e_max = 2 * g * X * X * r / (z0 * (1 - r) ** 2)
+    assert ref["e_max"] == pytest.approx(e_max)
+    # phase 0.25 of the step from 2.0 to 2.4 s: t = 2.1 s, x = 0.25 m
+    assert len(ref["phases"]) == 100 and ref["phases"][25] == pytest.approx(0.25)
+    assert ref["x"][25] == pytest.approx(0.25) and ref["xdot"][25] == pytest.approx(0.5)
+    e0 = 0.5 * 0.5**2 - 0.5 * g / z0 * 0.2**2  # phase 0: x = 0.2 m, 0.5 m/s
+    assert ref["e"][0] == pytest.approx(e0)
+    ph, fwd = lip_bound(a, 2.0, "forward", 0.1, sc)
+    dv = -0.5 + np.sqrt(0.25 + 2 * (e_max - e0))  # the impulse that raises E to E_max
+    assert ph[0] == 0.0 and fwd[0] == pytest.approx(dv * model.TOTAL_MASS / 0.1)
+    _, back = lip_bound(a, 2.0, "backward", 0.1, sc)
+    dv = 0.2 / np.sqrt(z0 / g) + 0.5  # the impulse that brings x + Tc xdot to zero
+    assert back[0] == pytest.approx(dv * model.TOTAL_MASS / 0.1)

@@ -109,25 +109,18 @@ def pushed_step(arrays: dict, after: float) -> tuple[float, float]:
     return float(td[0]), float(td[1])
 
 
-def lip_bound(arrays: dict, after: float, direction: str, duration: float, scenario):
-    """The LIP bound per phase that ``lipwalk sweep`` draws (its own LIP point, trigger and
-    E_max): phases (100,) and magnitudes [N] (NaN without a bound)."""
-    from lipwalk_drake import lip
-    from lipwalk_drake.analysis.measures import lip_geometry, lip_series
+def lip_bound(
+    arrays: dict, after: float, direction: str, duration: float, scenario
+) -> tuple[np.ndarray, np.ndarray]:
+    """The LIP bound per phase that ``lipwalk sweep`` draws, from the same LIP reference
+    (:func:`.measures.lip_reference`: the planner's LIP point, trigger and E_max): phases (100,)
+    [-] and magnitudes [N] of a push lasting ``duration`` [s] (NaN without a bound)."""
+    from lipwalk_drake.analysis.measures import lip_reference
     from lipwalk_drake.analysis.sweep import bound_magnitude
 
     t0, t1 = pushed_step(arrays, after)
-    lip_point, X, z0 = lip_geometry(scenario)
-    x, xd = lip_series(arrays, lip_point)
-    ph = np.linspace(0.0, 1.0, 101)[:-1]
-    idx = np.clip(np.searchsorted(arrays["t"], t0 + ph * (t1 - t0) - 1e-9), 0, len(x) - 1)
-    ref = {
-        "phases": ph,
-        "x": x[idx],
-        "xdot": xd[idx],
-        "e": [lip.orbit_energy(a, b, z0) for a, b in zip(x[idx], xd[idx])],
-    }
-    return bound_magnitude(ref, direction, duration, lip.e_max(X, scenario.planner.t_min, z0), z0)
+    ref = lip_reference(arrays, t0, t1, scenario)
+    return bound_magnitude(ref, direction, duration, ref["e_max"], ref["z0"])
 
 
 def _row(sc, lim, duration, direction, phase, onset, kind, rec) -> dict:

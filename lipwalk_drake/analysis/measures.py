@@ -28,6 +28,7 @@ __all__ = [
     "e_max_of",
     "energy_target",
     "lip_geometry",
+    "lip_reference",
     "lip_series",
     "measure",
     "nanmax",
@@ -71,6 +72,34 @@ def lip_geometry(scenario: Scenario) -> LipGeometry:
     except Exception:  # noqa: BLE001 - the controller's modules are optional here
         x = lip.step_trigger(scenario.contact.mu, pl.height, pl.trigger_ratio)
         return LipGeometry("hip", x, pl.height)
+
+
+def lip_reference(
+    arrays: dict[str, np.ndarray], t0: float, t1: float, scenario: Scenario, n: int = 100
+) -> dict:
+    """The planner's LIP over one step of an unpushed log, the reference of the LIP bound (the
+    sweep's, and the basin's comparison with it).
+
+    On ``n`` phases in [0, 1) of the step from the touchdown ``t0`` to the next one ``t1`` [s]
+    (each phase p at the first sample at or after t0 + p (t1 - t0)): ``phases`` [-], the LIP
+    point's ``x`` [m] from the stance foot and ``xdot`` [m/s] (:func:`lip_series`), its orbit
+    energy ``e`` [J/kg] (eq 3); and the LIP's ``z0`` [m], step trigger ``X`` [m] and ``e_max``
+    [J/kg] (eq 12 with planner.t_min). Lists and floats (plain data for any worker).
+    """
+    geo = lip_geometry(scenario)
+    x, xd = lip_series(arrays, geo.point)
+    phases = np.linspace(0.0, 1.0, n + 1)[:-1]
+    t = arrays["t"]
+    idx = np.clip(np.searchsorted(t, t0 + phases * (t1 - t0) - 1e-9), 0, len(t) - 1)
+    return {
+        "z0": geo.z0,
+        "X": geo.X,
+        "e_max": lip.e_max(geo.X, scenario.planner.t_min, geo.z0),
+        "phases": phases.tolist(),
+        "x": x[idx].astype(float).tolist(),
+        "xdot": xd[idx].astype(float).tolist(),
+        "e": [lip.orbit_energy(float(a), float(b), geo.z0) for a, b in zip(x[idx], xd[idx])],
+    }
 
 
 def e_max_of(scenario: Scenario) -> float:

@@ -29,6 +29,7 @@ from lipwalk_drake import lip, model
 from lipwalk_drake.analysis.measures import (
     energy_target,
     lip_geometry,
+    lip_reference,
     lip_series,
     measure,
     recovery_steps,
@@ -201,24 +202,8 @@ def reference_task(task: dict) -> dict:
         )
         return out
     t0, t1 = touchdowns[0], touchdowns[1]
-    geo = lip_geometry(scenario)
-    X, z0 = geo.X, geo.z0
-    x, xd = lip_series(a, geo.point)
-    phases = np.linspace(0.0, 1.0, 101)[:-1]
-    idx = np.clip(np.searchsorted(a["t"], t0 + phases * (t1 - t0) - 1e-9), 0, len(a["t"]) - 1)
-    out.update(
-        ok=True,
-        cause="",
-        t0=float(t0),
-        t1=float(t1),
-        z0=z0,
-        X=X,
-        e_max=lip.e_max(X, scenario.planner.t_min, z0),
-        phases=phases.tolist(),
-        x=x[idx].astype(float).tolist(),
-        xdot=xd[idx].astype(float).tolist(),
-        e=[lip.orbit_energy(float(xi), float(vi), z0) for xi, vi in zip(x[idx], xd[idx])],
-    )
+    out.update(ok=True, cause="", t0=float(t0), t1=float(t1))
+    out.update(lip_reference(a, t0, t1, scenario))
     return out
 
 
