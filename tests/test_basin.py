@@ -15,6 +15,7 @@ from lipwalk_drake.analysis import basin_model as bm
 from lipwalk_drake.analysis.basin import Discretization, solve_recovery
 from lipwalk_drake.analysis.basin_guess import default_guesses, prepush_state, touchdowns
 from lipwalk_drake.analysis.basin_map import add_subparser, limits_for
+from lipwalk_drake.analysis.measures import ENERGY_TOL, energy_target
 
 QE = np.array([0.71, -0.36, -0.48, 0.96, 0.03])  # Table 2 with a slight torso pitch [rad]
 QD = np.array([0.4, -0.9, 1.5, -2.0, 0.1])  # [rad/s]
@@ -77,6 +78,17 @@ def test_terminal_energy_uses_the_angular_momentum_about_the_foot():
     assert 0.55 < zc < 0.7 and vz == pytest.approx(0.0, abs=1e-12)
 
 
+def test_the_terminal_energy_bound_is_the_planners_target_plus_the_walking_tolerance():
+    """paper_edes05 tracks max(E_des, e_floor) = max(0.5, 0.15) = 0.5 J/kg; the walking target
+    (issue 3) allows 0.15 J/kg above it, the basin's terminal bound."""
+    from lipwalk_drake.scenario import load_scenario
+
+    assert ENERGY_TOL == 0.15
+    lim = limits_for(load_scenario("paper_edes05"))
+    assert lim.e_max == pytest.approx(0.65)
+    assert limits_for(load_scenario("paper_edes05"), margin=0.0).e_max == pytest.approx(0.5)
+
+
 def test_cli_parses_the_map_arguments():
     p = argparse.ArgumentParser()
     add_subparser(p.add_subparsers(dest="command"))
@@ -109,7 +121,7 @@ COARSE = Discretization(3, 3, 6)
 def _solve(steady, push: float, **kw):
     scenario, arrays, pre = steady
     lim = limits_for(scenario)
-    guesses = default_guesses(pre, arrays, push, 1.0, 0.1, lim, lim.e_max - 0.15)
+    guesses = default_guesses(pre, arrays, push, 1.0, 0.1, lim, energy_target(scenario))
     return solve_recovery(pre, push, 1.0, 0.1, lim, COARSE, guesses, **kw), lim
 
 

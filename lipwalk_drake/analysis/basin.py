@@ -31,9 +31,10 @@ released (its vertical velocity after the impact >= 0). Double support is instan
 v_L = L / (m z0) and Tc = sqrt(z0 / g):
 
 - orbit energy E_L = v_L^2 / 2 - g x_c^2 / (2 z0) (eq 3) <= ``e_max`` (the planner's tracked
-  energy + 0.15 J/kg, the walking target's tolerance). E_L uses L because L about the foot obeys
-  dL/dt = m g x_c exactly whatever the limbs do: in steady walking it stays within 0.04 J/kg over
-  a stance while the COM-velocity energy swings by 0.35 J/kg with the swing leg;
+  energy + 0.15 J/kg, the walking target's tolerance :data:`.measures.ENERGY_TOL`). E_L uses L
+  because L about the foot obeys dL/dt = m g x_c exactly whatever the limbs do: in steady
+  walking it stays within 0.04 J/kg over a stance while the COM-velocity energy swings by
+  0.35 J/kg with the swing leg;
 - the COM walks on forward: v_L >= 0 and x_c + Tc v_L >= 0 (it passes over the foot);
 - x_c <= mu z0: a LIP farther ahead cannot be held without slipping (eq 10);
 - a touchdown: the third stance ends as every stance of a gait does, the swing foot on the

@@ -34,6 +34,7 @@ import numpy as np
 from lipwalk_drake.analysis.basin import max_push, solve_recovery
 from lipwalk_drake.analysis.basin_guess import default_guesses, prepush_state, touchdowns
 from lipwalk_drake.analysis.basin_model import BasinLimits, Discretization, swing_rel_stance
+from lipwalk_drake.analysis.measures import ENERGY_TOL, energy_target
 
 __all__ = [
     "COLUMNS",
@@ -56,12 +57,11 @@ COLUMNS = (
 DIRECTIONS = {"forward": 1.0, "backward": -1.0}
 
 
-def limits_for(scenario, impacts: bool = True, margin: float = 0.15) -> BasinLimits:
+def limits_for(scenario, impacts: bool = True, margin: float = ENERGY_TOL) -> BasinLimits:
     """The scenario's friction, torque limit, fall criteria and COM height, and the terminal
     energy bound: the planner's energy target (max(E_des, e_floor),
-    :func:`.measures.energy_target`) + ``margin`` [J/kg] (the walking target's tolerance)."""
-    from lipwalk_drake.analysis.measures import energy_target
-
+    :func:`.measures.energy_target`) + ``margin`` [J/kg] (default the walking target's
+    tolerance, :data:`.measures.ENERGY_TOL`)."""
     return BasinLimits(
         mu=float(scenario.contact.mu),
         torque_limit=float(scenario.controller.torque_limit),
@@ -133,7 +133,7 @@ def _row(sc, lim, duration, direction, phase, onset, kind, rec) -> dict:
     return {
         "scenario": sc.name,
         "e_des": float(sc.planner.e_des),
-        "e_target": lim.e_max - 0.15,
+        "e_target": energy_target(sc),
         "mu": lim.mu,
         "duration": duration,
         "impacts": int(lim.impacts),
@@ -241,7 +241,7 @@ def run_map(
                     onset = t0 + float(phase) * (t1 - t0)
                     pre = prepush_state(arrays, onset)
                     recs = _column(pre, arrays, sorted(need), sign, duration, lim, disc, before,
-                                   solvers)  # fmt: skip
+                                   solvers, energy_target(sc))  # fmt: skip
                     best = None
                     for mag, rec in recs.items():
                         rows.append(_row(sc, lim, duration, direction, phase, pre.t, "grid", rec))
@@ -277,17 +277,19 @@ def _write(path: Path, rows: Sequence[dict]) -> None:
             w.writerow({c: _fmt(r.get(c, "")) for c in COLUMNS})
 
 
-def _column(pre, arrays, mags, sign, duration, lim, disc, before: dict, solvers) -> dict:
+def _column(pre, arrays, mags, sign, duration, lim, disc, before: dict, solvers,
+            e_target: float) -> dict:  # fmt: skip
     """One phase: the magnitudes in increasing order, each tried from the motion that recovered
     the previous one, the same magnitude's motion at the previous phase (``before``), the LIP
     plan and the unpushed motion, with each of ``solvers`` in turn; then each cell not recovered
     once more from the motion of the nearest larger magnitude recovered (an NLP solver misses
-    feasible points: another start and another solver lower the false "not found")."""
+    feasible points: another start and another solver lower the false "not found"). The LIP
+    plans aim at the planner's energy ``e_target`` [J/kg]."""
     recs: dict = {}
     warm: list = []
     for mag in mags:
         extra = [("previous phase", before[mag])] if mag in before else []
-        g = default_guesses(pre, arrays, mag, sign, duration, lim, lim.e_max - 0.15, warm + extra)
+        g = default_guesses(pre, arrays, mag, sign, duration, lim, e_target, warm + extra)
         recs[mag] = solve_recovery(pre, mag, sign, duration, lim, disc, g, solvers)
         if recs[mag].recovered:
             warm = [("smaller push", recs[mag].motion)]

@@ -21,6 +21,7 @@ if TYPE_CHECKING:  # pragma: no cover
     from lipwalk_drake.simulate import Run
 
 __all__ = [
+    "ENERGY_TOL",
     "FZ_LOADED",
     "SLIP_MAX",
     "TOUCHDOWN_WINDOW",
@@ -47,6 +48,10 @@ TOUCHDOWN_WINDOW = 0.03
 #: Sliding target [m]: the stance foot's material contact point moves less than this in every
 #: stance (the walking targets of issue 3).
 SLIP_MAX = 0.002
+#: Energy target [J/kg]: the per-step energy within +-ENERGY_TOL of E_des (the walking targets
+#: of issue 3; the suite applies it to :func:`lipwalk_drake.metrics.judge_walk`'s
+#: energy_error, and the push basin's terminal set to the planner's target).
+ENERGY_TOL = 0.15
 
 
 class LipGeometry(NamedTuple):

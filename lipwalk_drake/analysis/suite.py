@@ -7,7 +7,8 @@ with
 :func:`lipwalk_drake.metrics.judge_walk` against the walking targets:
 
 * no fall in 8 s;
-* per-step hip orbit energy over the last 3 s within +-0.15 J/kg of E_des;
+* per-step hip orbit energy over the last 3 s within +-0.15 J/kg of E_des
+  (:data:`.measures.ENERGY_TOL`);
 * |Fx| <= mu Fz on the loaded stance foot outside 30 ms after each touchdown;
 * sliding of the stance foot's material contact point < 2 mm in every stance;
 * joint torques within the scenario's limit.
@@ -45,7 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from lipwalk_drake import lip, metrics, model
-from lipwalk_drake.analysis.measures import SLIP_MAX
+from lipwalk_drake.analysis.measures import ENERGY_TOL, SLIP_MAX
 from lipwalk_drake.progress import Progress
 
 __all__ = [
@@ -66,8 +67,6 @@ __all__ = [
     "summarize",
 ]
 
-#: Energy target: |per-step hip energy - E_des| over the last 3 s [J/kg].
-ENERGY_TOL = 0.15
 #: Probability that a case has no push.
 P_NO_PUSH = 0.2
 
