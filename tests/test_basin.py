@@ -211,3 +211,107 @@ def test_the_lip_bound_is_the_sweeps_from_one_lip_reference():
     _, back = lip_bound(a, 2.0, "backward", 0.1, sc)
     dv = 0.2 / np.sqrt(z0 / g) + 0.5  # the impulse that brings x + Tc xdot to zero
     assert back[0] == pytest.approx(dv * model.TOTAL_MASS / 0.1)
+
+
+@pytest.fixture
+def fake_map(monkeypatch):
+    """basin_map.run_map without the simulator or the solver: every column is "solved" at once
+    (each magnitude recovered, a 350 N max row); returns the onsets [s] of the columns solved."""
+    from types import SimpleNamespace
+
+    from lipwalk_drake.analysis import basin_map as bmap
+    from lipwalk_drake.analysis.basin import Recovery
+
+    solved: list[float] = []
+
+    def column(pre, arrays, mags, *rest):
+        solved.append(round(pre.t, 9))
+        done = (0.1, 0.2, 0.4, 0.4)
+        return {m: Recovery("recovered", None, push=m, durations=done, mesh=(4, 5, 8, 8))
+                for m in mags}  # fmt: skip
+
+    monkeypatch.setattr(bmap, "reference_arrays", lambda sc, after, cache=None: {})
+    monkeypatch.setattr(bmap, "pushed_step", lambda arrays, after: (2.0, 2.4))
+    monkeypatch.setattr(bmap, "prepush_state", lambda arrays, t: SimpleNamespace(t=t))
+    monkeypatch.setattr(bmap, "_column", column)
+    monkeypatch.setattr(bmap, "_bound", lambda *a: Recovery("recovered", None, push=350.0))
+    return solved
+
+
+def _run(tmp_path, phases, **kw):
+    from lipwalk_drake.analysis.basin_map import run_map
+    from lipwalk_drake.scenario import load_scenario
+
+    sc = load_scenario("paper_edes05")
+    return run_map([sc], [0.0, 100.0], phases, ["forward"], tmp_path, progress=False, **kw)
+
+
+def _data_lines(path) -> list[str]:
+    return path.read_text().splitlines()[1:]
+
+
+def test_a_rerun_keeps_the_columns_already_solved(tmp_path, fake_map):
+    rows = _run(tmp_path, [0.0, 0.5])
+    assert fake_map == [2.0, 2.2]  # onsets t0 + phase (t1 - t0)
+    assert len(rows) == 6 and len(_data_lines(tmp_path / "basin.csv")) == 6  # 2 x (2 grid + max)
+    fake_map.clear()
+    again = _run(tmp_path, [0.0, 0.5])
+    assert fake_map == []  # nothing solved again
+    assert sorted(float(r["magnitude"]) for r in again) == [0, 0, 100, 100, 350, 350]
+    _run(tmp_path, [0.0, 0.25, 0.5])
+    assert fake_map == [2.1]  # only the new phase
+    assert len(_data_lines(tmp_path / "basin.csv")) == 9
+    fake_map.clear()
+    _run(tmp_path, [0.0], impacts=False)  # another landing model: a column of its own
+    assert fake_map == [2.0] and len(_data_lines(tmp_path / "basin.csv")) == 12
+
+
+def test_a_row_cut_by_a_kill_is_solved_again_and_the_file_stays_whole(tmp_path, fake_map):
+    from lipwalk_drake.analysis.basin_map import COLUMNS, read_rows
+
+    _run(tmp_path, [0.0, 0.5])
+    path = tmp_path / "basin.csv"
+    lines = path.read_text().splitlines()
+    # killed while appending phase 0.5's max row: it is cut short, without its newline
+    path.write_text("\n".join(lines[:-1]) + "\n" + lines[-1][:25])
+    fake_map.clear()
+    _run(tmp_path, [0.0, 0.5])
+    assert fake_map == [2.2]  # the column with the cut row is incomplete: solved again
+    rows = read_rows(path)
+    assert len(rows) == 6 and all(set(r) == set(COLUMNS) for r in rows)
+    assert all(len(ln.split(",")) == len(COLUMNS) for ln in _data_lines(path))
+
+
+def test_a_kill_while_the_csv_is_rewritten_leaves_it_as_it_was(tmp_path, fake_map, monkeypatch):
+    import csv
+
+    _run(tmp_path, [0.0, 0.5])
+    path = tmp_path / "basin.csv"
+    before = path.read_text()
+    calls = []
+    writerow = csv.DictWriter.writerow
+
+    def killed(self, row):
+        calls.append(1)
+        if len(calls) == 3:
+            raise KeyboardInterrupt  # the kill, two rows into the rewrite
+        return writerow(self, row)
+
+    monkeypatch.setattr(csv.DictWriter, "writerow", killed)
+    with pytest.raises(KeyboardInterrupt):
+        _run(tmp_path, [0.0, 0.5])
+    assert path.read_text() == before
+    assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no temp file
+
+
+def test_a_row_appended_after_a_cut_line_starts_a_line_of_its_own(tmp_path):
+    """analysis.table (the basin's CSV I/O): a kill mid-append leaves a line without its
+    newline; the next row must not be glued onto it, and reading leaves the cut row out."""
+    from lipwalk_drake.analysis.table import append_csv, read_table
+
+    path = tmp_path / "t.csv"
+    append_csv(path, {"a": 1, "b": 2.5, "c": "x"}, ("a", "b", "c"))
+    path.write_text(path.read_text() + "3,0.")  # cut in the middle of the second row
+    append_csv(path, {"a": 4, "b": 0.25, "c": "y"}, ("a", "b", "c"))
+    assert path.read_text() == "a,b,c\n1,2.5,x\n3,0.\n4,0.25,y\n"
+    assert read_table(path) == [{"a": "1", "b": "2.5", "c": "x"}, {"a": "4", "b": "0.25", "c": "y"}]

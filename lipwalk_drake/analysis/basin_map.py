@@ -21,7 +21,6 @@ infeasibility: an NLP solver proves nothing.
 from __future__ import annotations
 
 import argparse
-import csv
 import hashlib
 import math
 import sys
@@ -35,6 +34,7 @@ from lipwalk_drake.analysis.basin import max_push, solve_recovery
 from lipwalk_drake.analysis.basin_guess import default_guesses, prepush_state, touchdowns
 from lipwalk_drake.analysis.basin_model import BasinLimits, Discretization, swing_rel_stance
 from lipwalk_drake.analysis.measures import ENERGY_TOL, energy_target
+from lipwalk_drake.analysis.table import append_csv, fmt, read_table, write_csv
 
 __all__ = [
     "COLUMNS",
@@ -172,17 +172,19 @@ def _ref_path(out: Path, sc, after: float) -> Path:
     return out / f"ref_{sc.name}_{h}.npz"
 
 
-def _fmt(v) -> str:
-    return f"{v:.6g}" if isinstance(v, float) else str(v)
-
-
 def _key(r: dict) -> tuple:
     """A phase column: scenario, landing model, direction, phase, and the settings its rows
-    depend on (E_des, mu, push duration, as written; rows of older CSVs without them match
-    nothing and are solved again)."""
+    depend on (E_des, mu, push duration), numbers as canonical text whether ``r`` holds them
+    as numbers or as read from the CSV (rows of older CSVs without the settings match nothing
+    and are solved again)."""
+
+    def setting(c: str) -> str | None:
+        v = r.get(c)
+        return None if v in (None, "") or math.isnan(float(v)) else fmt(float(v))
+
     return (
-        r["scenario"], int(r["impacts"]), r["direction"], round(float(r["phase"]), 9),
-        r.get("e_des"), r.get("mu"), r.get("duration"),
+        str(r["scenario"]), int(float(r["impacts"])), str(r["direction"]),
+        fmt(round(float(r["phase"]), 9)), setting("e_des"), setting("mu"), setting("duration"),
     )  # fmt: skip
 
 
@@ -202,12 +204,14 @@ def run_map(
 ) -> list[dict]:
     """The map (module docstring), resumed: a column (scenario, landing model, direction,
     phase) already in ``out/basin.csv`` with every magnitude recovered (and its max row when
-    ``bound``) is kept, the others are solved again. Columns are appended to the CSV as they
-    finish; at the end it is rewritten without the superseded rows. Returns this call's rows."""
+    ``bound``) is kept, the others are solved again. Rows are appended to the CSV as they
+    finish; at the end it is rewritten without the superseded rows (:mod:`.table`: rewrites are
+    atomic, a row cut short by a kill is left out when read, so a kill loses at most the column
+    being solved). Returns this call's rows, numbers as floats (:func:`read_rows`)."""
     disc = disc or Discretization()
     out.mkdir(parents=True, exist_ok=True)
     path = out / "basin.csv"
-    old = read_rows(path) if path.is_file() else []
+    old = read_table(path)  # rows as written (a row cut short by a kill is left out)
     kept: dict[tuple, list[dict]] = {}
     for r in old:
         kept.setdefault(_key(r), []).append(r)
@@ -219,62 +223,49 @@ def run_map(
         }
         return need <= ok and (not bound or any(r["kind"] == "max" for r in rs))
 
-    rows: list[dict] = []
-    _write(path, old)  # the header of this version (an older CSV may lack columns)
-    with path.open("a", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=COLUMNS)
-        for sc in scenarios:
-            lim = limits_for(sc, impacts)
-            arrays = reference_arrays(sc, after, _ref_path(out, sc, after))
-            t0, t1 = pushed_step(arrays, after)
-            settings = (_fmt(float(sc.planner.e_des)), _fmt(float(lim.mu)), _fmt(float(duration)))
-            for direction in directions:
-                sign = DIRECTIONS[direction]
-                before: dict[float, object] = {}  # the previous phase's motions, by magnitude
-                for phase in phases:
-                    k = (sc.name, int(impacts), direction, round(float(phase), 9), *settings)
-                    if complete(kept.get(k, [])):
-                        rows += kept[k]
-                        before = {}
-                        continue
-                    kept.pop(k, None)
-                    onset = t0 + float(phase) * (t1 - t0)
-                    pre = prepush_state(arrays, onset)
-                    recs = _column(pre, arrays, sorted(need), sign, duration, lim, disc, before,
-                                   solvers, energy_target(sc))  # fmt: skip
-                    best = None
-                    for mag, rec in recs.items():
-                        rows.append(_row(sc, lim, duration, direction, phase, pre.t, "grid", rec))
-                        w.writerow({c: _fmt(v) for c, v in rows[-1].items()})
-                        best = rec if rec.recovered else best
-                        if progress:
-                            print(
-                                f"{sc.name} {direction} phase {phase:g} {mag:g} N: {rec.status}"
-                                f" ({rec.wall_time:.1f} s)",
-                                file=sys.stderr,
-                            )
-                    fh.flush()
-                    before = {m: r.motion for m, r in recs.items() if r.recovered}
-                    if bound and best is not None:
-                        rec = _bound(pre, sign, duration, lim, disc, best, arrays, solvers)
-                        rows.append(_row(sc, lim, duration, direction, phase, pre.t, "max", rec))
-                        w.writerow({c: _fmt(v) for c, v in rows[-1].items()})
-                        fh.flush()
-                        if progress:
-                            print(
-                                f"  max {rec.push:.0f} N ({rec.wall_time:.1f} s)", file=sys.stderr
-                            )
+    rows: list[dict] = []  # this call's rows: kept as read, new ones as solved
+    write_csv(path, old, COLUMNS)  # the header of this version (an older CSV may lack columns)
+    for sc in scenarios:
+        lim = limits_for(sc, impacts)
+        arrays = reference_arrays(sc, after, _ref_path(out, sc, after))
+        t0, t1 = pushed_step(arrays, after)
+        settings = {"e_des": float(sc.planner.e_des), "mu": lim.mu, "duration": duration}
+        for direction in directions:
+            sign = DIRECTIONS[direction]
+            before: dict[float, object] = {}  # the previous phase's motions, by magnitude
+            for phase in phases:
+                k = _key({"scenario": sc.name, "impacts": int(impacts), "direction": direction,
+                          "phase": phase, **settings})  # fmt: skip
+                if complete(kept.get(k, [])):
+                    rows += kept[k]
+                    before = {}
+                    continue
+                kept.pop(k, None)
+                onset = t0 + float(phase) * (t1 - t0)
+                pre = prepush_state(arrays, onset)
+                recs = _column(pre, arrays, sorted(need), sign, duration, lim, disc, before,
+                               solvers, energy_target(sc))  # fmt: skip
+                best = None
+                for mag, rec in recs.items():
+                    rows.append(_row(sc, lim, duration, direction, phase, pre.t, "grid", rec))
+                    append_csv(path, rows[-1], COLUMNS)
+                    best = rec if rec.recovered else best
+                    if progress:
+                        print(
+                            f"{sc.name} {direction} phase {phase:g} {mag:g} N: {rec.status}"
+                            f" ({rec.wall_time:.1f} s)",
+                            file=sys.stderr,
+                        )
+                before = {m: r.motion for m, r in recs.items() if r.recovered}
+                if bound and best is not None:
+                    rec = _bound(pre, sign, duration, lim, disc, best, arrays, solvers)
+                    rows.append(_row(sc, lim, duration, direction, phase, pre.t, "max", rec))
+                    append_csv(path, rows[-1], COLUMNS)
+                    if progress:
+                        print(f"  max {rec.push:.0f} N ({rec.wall_time:.1f} s)", file=sys.stderr)
     done = {_key(r) for r in rows}
-    _write(path, [r for rs in kept.values() for r in rs if _key(r) not in done] + rows)
-    return rows
-
-
-def _write(path: Path, rows: Sequence[dict]) -> None:
-    with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=COLUMNS)
-        w.writeheader()
-        for r in rows:
-            w.writerow({c: _fmt(r.get(c, "")) for c in COLUMNS})
+    write_csv(path, [r for rs in kept.values() for r in rs if _key(r) not in done] + rows, COLUMNS)
+    return [_numbers(r) for r in read_table(path) if _key(r) in done]
 
 
 def _column(pre, arrays, mags, sign, duration, lim, disc, before: dict, solvers,
@@ -393,15 +384,22 @@ def plot_map(rows: Sequence[dict], out: Path, scenarios: Sequence, after: float,
     return written
 
 
+#: Text columns of a basin CSV (the others are numbers).
+TEXT_COLUMNS = ("scenario", "direction", "kind", "status", "guess", "mesh")
+
+
+def _numbers(r: dict) -> dict:
+    """A row read from the CSV with its number columns as floats (empty: NaN)."""
+    return {
+        k: v if k in TEXT_COLUMNS else (float(v) if v not in ("", "None") else math.nan)
+        for k, v in r.items()
+    }
+
+
 def read_rows(path: Path) -> list[dict]:
-    """The rows of a ``basin.csv``, numbers as floats."""
-    with Path(path).open(newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    for r in rows:
-        for k, v in r.items():
-            if k not in ("scenario", "direction", "kind", "status", "guess", "mesh"):
-                r[k] = float(v) if v not in ("", "None") else math.nan
-    return rows
+    """The rows of a ``basin.csv`` (:func:`.table.read_table`: a row cut short by a kill is
+    left out), numbers as floats."""
+    return [_numbers(r) for r in read_table(Path(path))]
 
 
 def _floats(text: str) -> list[float]:

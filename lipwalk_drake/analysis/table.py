@@ -2,6 +2,10 @@
 rewritten in grid order at the end, and read back on the next run so that rows already there
 (by their key columns) are not run again. Floats are written as ``repr`` (round-trip exact),
 NaN as ``nan``, booleans as 0/1.
+
+A kill never costs more than the row being written: a rewrite replaces the file atomically
+(:func:`lipwalk_drake.files.write_atomic`), and a row cut short while it was appended is left
+out when the table is read (and the next row starts on a line of its own), so it is run again.
 """
 
 from __future__ import annotations
@@ -9,9 +13,10 @@ from __future__ import annotations
 import csv
 import io
 import math
-import os
 from collections.abc import Sequence
 from pathlib import Path
+
+from lipwalk_drake.files import write_atomic
 
 __all__ = ["append_csv", "fmt", "read_table", "row_key", "write_csv"]
 
@@ -26,32 +31,39 @@ def fmt(value: object) -> str:
 
 
 def read_table(path: Path) -> list[dict[str, str]]:
-    """Rows of a CSV as dicts of strings ([] when the file does not exist)."""
+    """Rows of a CSV as dicts of strings ([] when the file does not exist). A row with fewer
+    or more fields than the header (cut short by a kill while it was appended) is left out."""
     if not path.is_file():
         return []
     with path.open(newline="") as f:
-        return list(csv.DictReader(f))
+        return [r for r in csv.DictReader(f) if None not in r and None not in r.values()]
 
 
 def write_csv(path: Path, rows: Sequence[dict], columns: Sequence[str]) -> None:
-    """Write ``rows`` (missing columns empty) atomically."""
+    """Write ``rows`` (missing columns empty) atomically: the file is the old one or the new
+    one, never a part (a temporary file in the same folder, then ``os.replace``)."""
     buf = io.StringIO()
     w = csv.DictWriter(buf, fieldnames=list(columns), lineterminator="\n")
     w.writeheader()
     for row in rows:
         w.writerow({c: fmt(row.get(c, "")) for c in columns})
-    tmp = path.with_name(f".{path.name}.tmp")
-    tmp.write_text(buf.getvalue())
-    os.replace(tmp, path)
+    write_atomic(path, buf.getvalue().encode())
 
 
 def append_csv(path: Path, row: dict, columns: Sequence[str]) -> None:
-    """Append one row (writing the header first into a new or empty file) and flush."""
+    """Append one row (writing the header first into a new or empty file) and flush. After a
+    last line cut short (no newline at the end of the file) the row starts a line of its own."""
     new = not path.is_file() or path.stat().st_size == 0
+    if not new:
+        with path.open("rb") as f:
+            f.seek(-1, 2)
+            cut = f.read(1) not in (b"\n", b"\r")
     with path.open("a", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(columns), lineterminator="\n")
         if new:
             w.writeheader()
+        elif cut:
+            f.write("\n")
         w.writerow({c: fmt(row.get(c, "")) for c in columns})
         f.flush()
 
