@@ -315,3 +315,51 @@ def test_a_row_appended_after_a_cut_line_starts_a_line_of_its_own(tmp_path):
     append_csv(path, {"a": 4, "b": 0.25, "c": "y"}, ("a", "b", "c"))
     assert path.read_text() == "a,b,c\n1,2.5,x\n3,0.\n4,0.25,y\n"
     assert read_table(path) == [{"a": "1", "b": "2.5", "c": "x"}, {"a": "4", "b": "0.25", "c": "y"}]
+
+
+def _map_row(phase, magnitude, status, impacts, kind="grid", **kw):
+    """A basin row as read_rows gives it (numbers as floats) for paper_edes05's settings."""
+    return {"scenario": "paper_edes05", "e_des": 0.5, "mu": 0.4, "duration": 0.1,
+            "impacts": float(impacts), "direction": "forward", "phase": phase, "kind": kind,
+            "magnitude": magnitude, "status": status, **kw}  # fmt: skip
+
+
+@pytest.fixture
+def drawn(monkeypatch):
+    """plot_map's figures, caught as they are saved (no reference walk: no LIP bound)."""
+    from matplotlib.figure import Figure
+
+    from lipwalk_drake.analysis import basin_map as bmap
+
+    figures: list = []
+    save = Figure.savefig
+    monkeypatch.setattr(bmap, "reference_arrays", lambda sc, after, cache=None: {})
+    monkeypatch.setattr(Figure, "savefig", lambda self, p, **kw: (figures.append((self, p)),
+                                                                 save(self, p, **kw)))  # fmt: skip
+    return figures
+
+
+def test_the_map_draws_one_landing_model_and_says_which(tmp_path, drawn):
+    """Rows solved with rigid impacts and with soft landings (``--soft``) in one CSV: each map
+    draws the rows of its own model, not the larger of the two."""
+    from lipwalk_drake.analysis.basin_map import plot_map
+    from lipwalk_drake.scenario import load_scenario
+
+    rows = [
+        *(_map_row(0.0, m, "recovered", 1) for m in (0.0, 100.0)),
+        _map_row(0.0, 300.0, "recovered", 1, kind="max"),
+        _map_row(0.5, 100.0, "recovered", 1),
+        *(_map_row(ph, m, "recovered", 0) for ph in (0.0, 0.5) for m in (0.0, 100.0, 200.0)),
+        _map_row(0.0, 500.0, "recovered", 0, kind="max"),
+    ]
+    sc = load_scenario("paper_edes05")
+    for impacts, kind, bound in ((True, "rigid impacts", [300.0, 100.0]),
+                                 (False, "soft landings", [500.0, 200.0])):  # fmt: skip
+        plot_map(rows, tmp_path, [sc], 2.0, 0.1, **({} if impacts else {"impacts": False}))
+        ax = drawn[-1][0].axes[0]
+        (line,) = [ln for ln in ax.get_lines() if ln.get_label() == "physical bound (found)"]
+        np.testing.assert_allclose(line.get_xdata(), [0.0, 0.5])
+        np.testing.assert_allclose(line.get_ydata(), bound)
+        assert f"({kind})" in ax.get_title()
+    (_, p_rigid), (_, p_soft) = drawn
+    assert (p_rigid.name, p_soft.name) == ("basin_paper_edes05.png", "basin_paper_edes05_soft.png")

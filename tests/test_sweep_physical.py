@@ -99,7 +99,8 @@ def test_the_heat_map_draws_the_physical_bound_beside_the_lip_bound():
     rows = [_cell(ph, m, "1") for ph in (0.0, 0.5, 1.0) for m in (0, 100, 200)]
     fig = sweep_figures(rows, {}, BASIN)["0.5"]
     (ax,) = fig.axes
-    (line,) = [ln for ln in ax.get_lines() if ln.get_label() == "physical bound (found)"]
+    label = "physical bound (found, rigid impacts)"
+    (line,) = [ln for ln in ax.get_lines() if ln.get_label() == label]
     np.testing.assert_allclose(line.get_ydata(), [350.0, 150.0, 100.0])
     assert ax.get_ylim()[1] >= 350.0  # the bound is shown above the grid
     assert not any(ln.get_label().startswith("physical") for ln in sweep_figures(rows, {})["0.5"]
@@ -150,3 +151,34 @@ def test_a_phase_where_nothing_was_recovered_bounds_no_cell_next_to_it():
     assert phys.within_physical(b, 0.25, 50.0) is None  # beside the empty phase
     assert phys.within_physical(b, 0.5, 50.0) is None
     assert phys.within_physical(b, 0.75, 50.0) is None
+
+
+def test_rigid_impact_and_soft_landing_rows_make_separate_bounds():
+    """``lipwalk basin --soft`` writes into the same CSV: the bound of one landing model (rigid
+    impacts unless asked) never takes the other's rows -- in the bound, the summary and the
+    heat map, which names the model it drew."""
+    basin = [
+        _basin_row(0.0, 200, "recovered", impacts="1"),
+        _basin_row(0.0, 450, "recovered", impacts="0"),
+        _basin_row(0.5, 150, "recovered", impacts="1"),
+        _basin_row(0.5, 300, "recovered", impacts="0"),
+        _basin_row(1.0, 100, "not_found", impacts="1"),
+        _basin_row(1.0, 250, "recovered", impacts="0"),
+    ]
+    ph, fb = phys.physical_bound(basin, *PANEL)
+    assert list(ph) == [0.0, 0.5, 1.0]
+    assert fb[0] == 200.0 and fb[1] == 150.0 and np.isnan(fb[2])  # nothing rigid at phase 1
+    _, soft = phys.physical_bound(basin, *PANEL, impacts=False)
+    np.testing.assert_allclose(soft, [450.0, 300.0, 250.0])
+    cells = [_cell(0.0, 300, "1"), _cell(1.0, 200, "1")]
+    rigid = phys.physical_summary(cells, basin)["forward"]
+    assert (rigid["inside"], rigid["outside"], rigid["unjudged"]) == (0, 1, 1)
+    landed = phys.physical_summary(cells, basin, impacts=False)["forward"]
+    assert (landed["inside"], landed["walk_on"], landed["outside"]) == (2, 2, 0)
+    rows = [_cell(ph, m, "1") for ph in (0.0, 0.5, 1.0) for m in (0, 100, 200)]
+    for impacts, want in ((True, [200.0, 150.0, np.nan]), (False, [450.0, 300.0, 250.0])):
+        (ax,) = sweep_figures(rows, {}, basin, impacts)["0.5"].axes
+        (line,) = [ln for ln in ax.get_lines() if ln.get_label().startswith("physical")]
+        kind = "rigid impacts" if impacts else "soft landings"
+        assert line.get_label() == f"physical bound (found, {kind})"
+        np.testing.assert_allclose(line.get_ydata(), want)

@@ -324,60 +324,74 @@ def _bound(pre, sign, duration, lim, disc, best, arrays, solvers):
     return lo
 
 
-def plot_map(rows: Sequence[dict], out: Path, scenarios: Sequence, after: float,
-             duration: float) -> list[Path]:  # fmt: skip
-    """One PNG per scenario: a panel per direction, cells marked recovered (green circle),
-    inaccurate (orange square) or not found (red cross), the physical bound (largest recovered
-    magnitude per phase, black) and the sweep's LIP bound (dashed)."""
+def plot_map(
+    rows: Sequence[dict],
+    out: Path,
+    scenarios: Sequence,
+    after: float,
+    duration: float,
+    impacts: bool = True,
+) -> list[Path]:
+    """One PNG per scenario for one landing model (``impacts``: the rows solved with rigid
+    impacts, ``basin_<scenario>.png``; else the soft-landing rows, ``basin_<scenario>_soft.png``;
+    the title names it): a panel per direction with the scenario's rows of this push
+    ``duration`` [s], mu and E_des (:func:`.sweep.physical.panel_rows`), cells marked recovered
+    (green circle), inaccurate (orange square) or not found (red cross), the physical bound
+    (:func:`.sweep.physical.physical_bound`: largest recovered magnitude per phase, black) and
+    the sweep's LIP bound (dashed; from the reference walk of ``after`` [s])."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from lipwalk_drake.analysis.sweep.physical import LANDINGS, panel_rows, physical_bound
+
     style = {"recovered": ("o", "#1a9850"), "inaccurate": ("s", "#fdae61"),
              "not_found": ("x", "#d62728")}  # fmt: skip
+    landing = LANDINGS[bool(impacts)]
     written = []
     for sc in scenarios:
-        sr = [r for r in rows if r["scenario"] == sc.name]
-        dirs = list(dict.fromkeys(r["direction"] for r in sr))
+        panel = (duration, float(sc.contact.mu), float(sc.planner.e_des), impacts)
+        dirs = [d for d in dict.fromkeys(r["direction"] for r in rows if r["scenario"] == sc.name)
+                if panel_rows(rows, sc.name, d, *panel)]  # fmt: skip
         if not dirs:
             continue
         fig, axs = plt.subplots(1, len(dirs), figsize=(5.2 * len(dirs), 4.6), squeeze=False)
-        arrays = reference_arrays(sc, after, _ref_path(out, sc, after))
+        try:
+            arrays = reference_arrays(sc, after, _ref_path(out, sc, after))
+        except Exception as err:  # noqa: BLE001 - the sweep's bound is only for comparison
+            arrays = None
+            print(f"lipwalk basin: no LIP bound drawn ({err})", file=sys.stderr)
         for ax, direction in zip(axs[0], dirs):
-            dr = [r for r in sr if r["direction"] == direction]
+            dr = panel_rows(rows, sc.name, direction, *panel)
             for status, (mk, col) in style.items():
-                pts = [(r["phase"], r["magnitude"]) for r in dr
+                pts = [(float(r["phase"]), float(r["magnitude"])) for r in dr
                        if r["kind"] == "grid" and r["status"] == status]  # fmt: skip
                 if pts:
                     ax.scatter(*zip(*pts), marker=mk, c=col, label=status, zorder=3)
-            edge = {}
-            for r in dr:
-                if r["status"] == "recovered":
-                    edge[r["phase"]] = max(edge.get(r["phase"], 0.0), r["magnitude"])
-            if edge:
-                ph = sorted(edge)
-                ax.plot(ph, [edge[p] for p in ph], "k*-", lw=1.5, label="physical bound (found)")
-            try:
-                ph, fb = lip_bound(arrays, after, direction, duration, sc)
-                ax.plot(ph, np.maximum(fb, 0.0), "k--", lw=1.0, label="LIP bound (sweep)")
-            except Exception as err:  # noqa: BLE001 - the sweep's bound is only for comparison
-                print(f"lipwalk basin: no LIP bound drawn ({err})", file=sys.stderr)
+            ph, fb = physical_bound(rows, sc.name, direction, *panel)
+            if not np.isnan(fb).all():
+                ax.plot(ph, fb, "k*-", lw=1.5, label="physical bound (found)")
+            if arrays is not None:
+                try:
+                    ph, fb = lip_bound(arrays, after, direction, duration, sc)
+                    ax.plot(ph, np.maximum(fb, 0.0), "k--", lw=1.0, label="LIP bound (sweep)")
+                except Exception as err:  # noqa: BLE001 - only for comparison
+                    print(f"lipwalk basin: no LIP bound drawn ({err})", file=sys.stderr)
             ax.set_xlabel("push onset, phase of the step [-]")
             ax.set_ylabel(f"push magnitude [N] ({duration:g} s)")
-            kind = "rigid impacts" if any(r["impacts"] == 1 for r in dr) else "soft landings"
-            ax.set_title(f"{sc.name}, {direction} ({kind})", fontsize=10)
+            ax.set_title(f"{sc.name}, {direction} ({landing})", fontsize=10)
         legend = {}
         for ax in axs[0]:
             legend.update(zip(*reversed(ax.get_legend_handles_labels())))
         fig.legend(legend.values(), legend.keys(), loc="lower center", ncol=5, fontsize=8)
         fig.suptitle(
-            "physical push basin: a recovery within torque and friction limits found\n"
-            "(the bound: largest magnitude found, a lower bound)",
+            f"physical push basin ({landing}): a recovery within torque and friction limits "
+            "found\n(the bound: largest magnitude found, a lower bound)",
             fontsize=10,
         )
         fig.tight_layout(rect=(0, 0.07, 1, 1))
-        p = out / f"basin_{sc.name}.png"
+        p = out / (f"basin_{sc.name}.png" if impacts else f"basin_{sc.name}_soft.png")
         fig.savefig(p, dpi=110)
         plt.close(fig)
         written.append(p)
@@ -454,6 +468,6 @@ def main(args: argparse.Namespace) -> int:
     n = sum(1 for r in rows if r["kind"] == "grid" and r["status"] == "recovered")
     print(f"{args.out / 'basin.csv'}: {len(rows)} rows, {n} grid cells recovered")
     rows = read_rows(args.out / "basin.csv")
-    for p in plot_map(rows, args.out, scenarios, args.after, args.duration):
+    for p in plot_map(rows, args.out, scenarios, args.after, args.duration, not args.soft):
         print(f"  map: {p}")
     return 0

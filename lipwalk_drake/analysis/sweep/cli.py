@@ -8,7 +8,12 @@ from pathlib import Path
 
 from lipwalk_drake.analysis.executor import add_executor_arguments
 from lipwalk_drake.analysis.sweep.grid import GRID_KEYS, parse_grid
-from lipwalk_drake.analysis.sweep.physical import physical_summary, read_basin, summary_lines
+from lipwalk_drake.analysis.sweep.physical import (
+    LANDINGS,
+    physical_summary,
+    read_basin,
+    summary_lines,
+)
 from lipwalk_drake.analysis.sweep.plots import plot_sweep
 from lipwalk_drake.analysis.sweep.run import run_sweep
 from lipwalk_drake.analysis.sweep.tasks import EARLY_STOP_STEPS
@@ -101,6 +106,12 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         "pushes inside it that walk on (default: none)",
     )
     p.add_argument(
+        "--basin-soft",
+        action="store_true",
+        help="take the physical bound from the basin's soft-landing rows (lipwalk basin --soft) "
+        "(default: off, its rows with rigid impacts)",
+    )
+    p.add_argument(
         "--no-plot",
         action="store_true",
         help="skip the heat maps (default: off, PNG heat maps beside the CSV)",
@@ -147,9 +158,12 @@ def main(args: argparse.Namespace) -> int:
         f"{n_ok} survived"
     )
     if basin is not None:
-        for line in summary_lines(physical_summary(result.rows, basin)):
+        summary = physical_summary(result.rows, basin, impacts=not args.basin_soft)
+        print(f"  physical bound of {args.basin} ({LANDINGS[not args.basin_soft]}):")
+        for line in summary_lines(summary):
             print(f"  {line}")
     if not args.no_plot:
-        for path in plot_sweep(result.rows, result.refs, out.with_suffix(""), basin):
+        prefix = out.with_suffix("")
+        for path in plot_sweep(result.rows, result.refs, prefix, basin, not args.basin_soft):
             print(f"  heat map: {path}")
     return 1 if result.errors else 0

@@ -3,9 +3,11 @@
 ``lipwalk basin`` (:mod:`lipwalk_drake.analysis.basin_map`) writes one CSV row per push it
 tried: scenario, direction, onset phase, magnitude [N], status (``recovered`` when a motion
 within the torque limit and the friction cone was found and confirmed by integration), and --
-from the version that wrote them -- e_des [J/kg], mu and duration [s]. The physical bound of a
-phase is the largest magnitude recovered there (a lower bound on the true edge: a solver that
-finds no motion proves nothing). Both commands put the pushed step at the first touchdown at or
+from the version that wrote them -- e_des [J/kg], mu and duration [s], and ``impacts`` (1: the
+touchdowns are rigid impacts, 0: soft landings, ``lipwalk basin --soft``; both may share one
+CSV). The physical bound of a phase is the largest magnitude recovered there under one landing
+model (a lower bound on the true edge: a solver that finds no motion proves nothing); rows of the
+other model are no part of it. Both commands put the pushed step at the first touchdown at or
 after ``--after`` of the same unpushed reference, so their phases are the same.
 
 A sweep cell is *inside* the physical bound when its magnitude is at most the bound linearly
@@ -24,6 +26,8 @@ from pathlib import Path
 import numpy as np
 
 __all__ = [
+    "LANDINGS",
+    "panel_rows",
     "physical_bound",
     "physical_summary",
     "read_basin",
@@ -31,8 +35,10 @@ __all__ = [
     "within_physical",
 ]
 
-#: Columns a basin CSV must have; e_des, mu and duration are matched when present.
+#: Columns a basin CSV must have; e_des, mu, duration and impacts are matched when present.
 REQUIRED = ("scenario", "direction", "phase", "magnitude", "status")
+#: The landing models of a basin CSV's ``impacts`` column, as named in plots and summaries.
+LANDINGS = {True: "rigid impacts", False: "soft landings"}
 
 
 def read_basin(path: str | Path) -> list[dict]:
@@ -47,13 +53,35 @@ def read_basin(path: str | Path) -> list[dict]:
 
 
 def _same(a, b) -> bool:
-    """Equal as numbers (a missing or empty basin value matches anything)."""
-    if a in (None, "", "nan"):
+    """Equal as numbers (a missing, empty or NaN basin value matches anything)."""
+    if a is None or str(a) in ("", "nan"):
         return True
     try:
         return math.isclose(float(a), float(b), rel_tol=1e-9, abs_tol=1e-9)
     except ValueError:
         return str(a) == str(b)
+
+
+def panel_rows(
+    basin: Sequence[dict],
+    scenario: str,
+    direction: str,
+    duration: float | str,
+    mu: float | str,
+    e_des: float | str,
+    impacts: bool = True,
+) -> list[dict]:
+    """The basin rows of one panel: this scenario and direction, push ``duration`` [s], ``mu``,
+    ``e_des`` [J/kg] and landing model (``impacts``: rigid impacts, else soft landings); a
+    column a row lacks matches anything."""
+    want = {"duration": duration, "mu": mu, "e_des": e_des, "impacts": int(impacts)}
+    return [
+        r
+        for r in basin
+        if r["scenario"] == scenario
+        and r["direction"] == direction
+        and all(_same(r.get(k), v) for k, v in want.items())
+    ]
 
 
 def physical_bound(
@@ -63,18 +91,15 @@ def physical_bound(
     duration: float | str,
     mu: float | str,
     e_des: float | str,
+    impacts: bool = True,
 ) -> tuple[np.ndarray, np.ndarray]:
     """(phases, bound [N]): the largest recovered magnitude per basin phase for this sweep
-    panel; empty arrays when the basin has no row for it. A phase none of whose pushes was
-    recovered has bound NaN (nothing shown there: :func:`within_physical` judges no cell next
-    to it)."""
-    want = {"duration": duration, "mu": mu, "e_des": e_des}
+    panel, under one landing model (``impacts``: the rows solved with rigid impacts, else the
+    soft-landing ones; :func:`panel_rows`); empty arrays when the basin has no row for it. A
+    phase none of whose pushes was recovered has bound NaN (nothing shown there:
+    :func:`within_physical` judges no cell next to it)."""
     edge: dict[float, float] = {}
-    for r in basin:
-        if r["scenario"] != scenario or r["direction"] != direction:
-            continue
-        if not all(_same(r.get(k), v) for k, v in want.items()):
-            continue
+    for r in panel_rows(basin, scenario, direction, duration, mu, e_des, impacts):
         ph = round(float(r["phase"]), 9)
         best = edge.get(ph, math.nan)
         if r["status"] == "recovered":
@@ -99,8 +124,9 @@ def within_physical(bound: tuple[np.ndarray, np.ndarray], phase: float, magnitud
     return bool(magnitude <= float(np.interp(phase, ph, fb)) + 1e-9)
 
 
-def physical_summary(rows: Sequence[dict], basin: Sequence[dict]) -> dict:
-    """How the sweep's cells fare against the physical bound: per direction and in total,
+def physical_summary(rows: Sequence[dict], basin: Sequence[dict], impacts: bool = True) -> dict:
+    """How the sweep's cells fare against the physical bound (of the basin's rows with rigid
+    impacts, or with soft landings when not ``impacts``): per direction and in total,
     ``inside`` (cells inside the bound), ``walk_on`` (of those, survived), ``outside`` and
     ``outside_walk_on`` (cells above the bound that still survived: the bound is a lower
     bound), and ``unjudged`` (no bound at that phase or panel). Cells without a result are left
@@ -112,7 +138,7 @@ def physical_summary(rows: Sequence[dict], basin: Sequence[dict]) -> dict:
             continue
         key = (r["scenario"], r["direction"], r["duration"], r["mu"], r["e_des"])
         if key not in bounds:
-            bounds[key] = physical_bound(basin, *key)
+            bounds[key] = physical_bound(basin, *key, impacts=impacts)
         inside = within_physical(bounds[key], float(r["phase"]), float(r["magnitude"]))
         for name in (r["direction"], "all"):
             c = out.setdefault(name, dict.fromkeys(_COUNTS, 0))

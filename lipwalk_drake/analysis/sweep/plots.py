@@ -21,7 +21,7 @@ from matplotlib.figure import Figure
 
 from lipwalk_drake import lip, model
 from lipwalk_drake.analysis.sweep.grid import direction_angle
-from lipwalk_drake.analysis.sweep.physical import physical_bound
+from lipwalk_drake.analysis.sweep.physical import LANDINGS, physical_bound
 
 __all__ = ["bound_magnitude", "plot_sweep", "sweep_figures"]
 
@@ -61,12 +61,16 @@ def _edges(values: np.ndarray) -> np.ndarray:
 
 
 def sweep_figures(
-    rows: Sequence[dict], refs: dict, basin: Sequence[dict] | None = None
+    rows: Sequence[dict],
+    refs: dict,
+    basin: Sequence[dict] | None = None,
+    basin_impacts: bool = True,
 ) -> dict[str, Figure]:
     """One heat map per E_des (its text as in the CSV): magnitude x phase per (direction,
     duration, mu), the LIP bound drawn over it and, given the rows of a ``lipwalk basin`` CSV
-    (``basin``), the physical bound. Colour: steps until the energy is back (fell: red, no
-    recovery: grey)."""
+    (``basin``), the physical bound of its rows with rigid impacts (soft landings when not
+    ``basin_impacts``), named in the legend. Colour: steps until the energy is back (fell: red,
+    no recovery: grey)."""
     from matplotlib.colors import ListedColormap
 
     figures: dict[str, Figure] = {}
@@ -135,9 +139,10 @@ def sweep_figures(
                 ax.plot(ph, fb, "k--", lw=1.5, label="LIP bound")
             if basin:
                 key = (pr[0]["scenario"], direction, duration, mu, e_des)
-                ph, fb = physical_bound(basin, *key)
+                ph, fb = physical_bound(basin, *key, impacts=basin_impacts)
                 if len(ph):
-                    ax.plot(ph, fb, "b*-", lw=1.5, label="physical bound (found)")
+                    label = f"physical bound (found, {LANDINGS[bool(basin_impacts)]})"
+                    ax.plot(ph, fb, "b*-", lw=1.5, label=label)
                     if not np.isnan(fb).all():
                         top = max(top, 1.05 * float(np.nanmax(fb)))
             if ax.get_legend_handles_labels()[0]:
@@ -163,11 +168,12 @@ def plot_sweep(
     refs: dict,
     out_prefix: str | Path,
     basin: Sequence[dict] | None = None,
+    basin_impacts: bool = True,
 ) -> list[Path]:
     """Write :func:`sweep_figures` as ``<out_prefix>_edes<E>.png``; returns the files."""
     out_prefix = Path(out_prefix)
     written: list[Path] = []
-    for e_des, fig in sweep_figures(rows, refs, basin).items():
+    for e_des, fig in sweep_figures(rows, refs, basin, basin_impacts).items():
         path = out_prefix.with_name(f"{out_prefix.name}_edes{float(e_des):g}.png")
         fig.savefig(path, dpi=110)
         written.append(path)
