@@ -363,3 +363,55 @@ def test_the_map_draws_one_landing_model_and_says_which(tmp_path, drawn):
         assert f"({kind})" in ax.get_title()
     (_, p_rigid), (_, p_soft) = drawn
     assert (p_rigid.name, p_soft.name) == ("basin_paper_edes05.png", "basin_paper_edes05_soft.png")
+
+
+@pytest.mark.parametrize(
+    ("maximum", "confirmed", "push", "capped"),
+    [
+        (600.0, True, 600.0, True),  # the search stopped at its 600 N cap: ">= 600 N"
+        (599.5, True, 599.5, True),  # within CAP_TOL = 1 N of it
+        (450.0, True, 450.0, False),  # a maximum below the cap is the search's own answer
+        (600.0, False, 550.0, False),  # not confirmed at 600 N: bisected 200-600: 400, 500, 550
+    ],
+)
+def test_the_largest_push_says_when_it_is_at_the_search_cap(
+    monkeypatch, maximum, confirmed, push, capped
+):
+    """basin_map._bound with the solver replaced: 200 N recovered on the grid, the maximization
+    reaches ``maximum``; the confirmation solve at that magnitude succeeds (``confirmed``) or,
+    failing, three bisection solves each succeed."""
+    from lipwalk_drake.analysis import basin_map as bmap
+    from lipwalk_drake.analysis.basin import PUSH_MAX, Recovery
+
+    assert PUSH_MAX == 600.0
+    monkeypatch.setattr(bmap, "max_push", lambda *a, **k: Recovery("recovered", "m", push=maximum))
+
+    def solve(pre, mag, *a, **k):
+        ok = confirmed or mag != maximum
+        return Recovery("recovered" if ok else "not_found", "m" if ok else None, push=mag)
+
+    monkeypatch.setattr(bmap, "solve_recovery", solve)
+    best = Recovery("recovered", "m", push=200.0)
+    rec = bmap._bound(None, 1.0, 0.1, bm.BasinLimits(), COARSE, best, {}, ("snopt",))
+    assert rec.push == pytest.approx(push) and rec.at_cap is capped
+
+
+def test_a_max_row_at_the_cap_is_written_and_drawn_as_a_lower_bound(tmp_path, fake_map, drawn,
+                                                                    monkeypatch):  # fmt: skip
+    from lipwalk_drake.analysis import basin_map as bmap
+    from lipwalk_drake.analysis.basin import Recovery
+    from lipwalk_drake.scenario import load_scenario
+
+    monkeypatch.setattr(bmap, "_bound", lambda *a: Recovery("recovered", None, push=600.0,
+                                                            at_cap=True))  # fmt: skip
+    _run(tmp_path, [0.0])
+    rows = bmap.read_rows(tmp_path / "basin.csv")
+    assert [(r["kind"], r["magnitude"], r["at_cap"]) for r in rows] == [
+        ("grid", 0.0, 0.0), ("grid", 100.0, 0.0), ("max", 600.0, 1.0),
+    ]  # fmt: skip
+    rows.append(_map_row(0.5, 100.0, "recovered", 1))  # a phase whose bound is no cap
+    bmap.plot_map(rows, tmp_path, [load_scenario("paper_edes05")], 2.0, 0.1)
+    ax = drawn[-1][0].axes[0]
+    assert [t.get_text() for t in ax.texts] == ["\u2265 600 N"]
+    assert ax.texts[0].xy == (0.0, 600.0)
+    assert "at the search's cap (a lower bound)" in ax.get_legend_handles_labels()[1]

@@ -182,3 +182,22 @@ def test_rigid_impact_and_soft_landing_rows_make_separate_bounds():
         kind = "rigid impacts" if impacts else "soft landings"
         assert line.get_label() == f"physical bound (found, {kind})"
         np.testing.assert_allclose(line.get_ydata(), want)
+
+
+def test_a_bound_at_the_search_cap_is_marked_as_a_lower_bound():
+    """A max row with at_cap 1 (the largest-push search stopped at its 600 N cap) is the bound
+    at its phase, drawn as ">= 600 N"; a max row below its phase's grid is not marked."""
+    basin = [
+        _basin_row(0.0, 200, "recovered", kind="grid"),
+        _basin_row(0.0, 600, "recovered", kind="max", at_cap="1"),
+        _basin_row(0.5, 650, "recovered", kind="grid"),  # the grid went beyond the cap
+        _basin_row(0.5, 600, "recovered", kind="max", at_cap="1"),
+        _basin_row(1.0, 300, "recovered", kind="max", at_cap="0"),
+    ]
+    assert phys.capped_points(basin, *PANEL) == [(0.0, 600.0)]
+    assert phys.at_cap({"at_cap": 1.0}) and not phys.at_cap({}) and not phys.at_cap({"at_cap": ""})
+    rows = [_cell(ph, m, "1") for ph in (0.0, 0.5, 1.0) for m in (0, 100, 200)]
+    (ax,) = sweep_figures(rows, {}, basin)["0.5"].axes
+    assert [(t.get_text(), t.xy) for t in ax.texts if t.get_text().startswith("\u2265")] == [
+        ("\u2265 600 N", (0.0, 600.0))
+    ]

@@ -98,6 +98,8 @@ from lipwalk_drake.analysis.basin_model import (
 from lipwalk_drake.analysis.measures import FZ_LOADED
 
 __all__ = [
+    "CAP_TOL",
+    "PUSH_MAX",
     "BasinLimits",
     "Discretization",
     "Recovery",
@@ -107,6 +109,17 @@ __all__ = [
 ]
 
 
+#: The cap of the largest-push search [N]: :func:`max_push` maximizes the magnitude up to it. A
+#: bound on the search, not on the robot: 600 N for 0.1 s is 60 N s, a 1.5 m/s change of the
+#: 38.9 kg robot's COM velocity -- more than its walking speed (about 1 m/s at paper_edes05) and
+#: six times the paper's 100 N push. A result at the cap is a lower bound ">= 600 N"
+#: (``Recovery.at_cap``).
+PUSH_MAX = 600.0
+#: A maximized magnitude within CAP_TOL [N] of the cap counts as at the cap: the search's own
+#: resolution (a maximum less than 1 N above the best push counts as no gain, ``basin_map``).
+CAP_TOL = 1.0
+
+
 @dc.dataclass
 class Recovery:
     """The answer for one push: ``status`` "recovered", "inaccurate" or "not_found" (never
@@ -114,7 +127,9 @@ class Recovery:
     solver that produced it, the push magnitude [N], the terminal orbit energy E_L [J/kg], the
     segment durations [s], the peak friction use max |lambda_x| / (mu lambda_z) and torque use
     max |u| / limit, the discretization check (:func:`.basin_model.check_motion`), the mesh
-    (intervals per segment), wall time [s] and one line per solver attempt."""
+    (intervals per segment), wall time [s] and one line per solver attempt; ``at_cap``: the
+    magnitude of a maximization is at its cap (:data:`PUSH_MAX`): the search looked no higher,
+    so the edge is at least that."""
 
     status: str
     motion: Motion | None
@@ -129,6 +144,7 @@ class Recovery:
     mesh: tuple[int, ...] = ()
     wall_time: float = 0.0
     attempts: list[str] = dc.field(default_factory=list)
+    at_cap: bool = False
 
     @property
     def recovered(self) -> bool:
@@ -355,15 +371,16 @@ def solve_recovery(
     iterations: int = 200,
     tol: float = 1e-4,
     maximize: bool = False,
-    push_max: float = 600.0,
+    push_max: float = PUSH_MAX,
     refine: int = 1,
 ) -> Recovery:
     """Search a recovery from ``pre`` for a push of ``push`` [N] in ``direction`` (+1 / -1)
     lasting ``duration`` [s], from each guess in turn with each solver, until a motion is
     feasible (every constraint within ``tol``, scaled units) and passes the discretization check
     -- when it fails, the motion is re-solved on a mesh twice as fine, up to ``refine`` times.
-    With ``maximize`` the magnitude is a variable in [push, push_max] and the largest one found
-    is returned (:func:`max_push`)."""
+    With ``maximize`` the magnitude is a variable in [push, push_max] [N] and the largest one
+    found is returned (:func:`max_push`), ``at_cap`` when it is within :data:`CAP_TOL` of
+    ``push_max``."""
     t0 = time.perf_counter()
     rng = (push, push_max) if maximize else push
     attempts: list[str] = []
@@ -397,6 +414,7 @@ def solve_recovery(
         best = Recovery("not_found", None, push=push)
     best.wall_time = time.perf_counter() - t0
     best.attempts = attempts
+    best.at_cap = bool(maximize and best.motion is not None and best.push >= push_max - CAP_TOL)
     return best
 
 
@@ -449,7 +467,8 @@ def max_push(
 ) -> Recovery:
     """The largest push magnitude [N] (at least ``push_min``) for which a recovery was found,
     the magnitude maximized as a decision variable from each guess (a motion recovered at
-    ``push_min`` is the natural one). A local optimum: a lower bound on the basin's edge."""
+    ``push_min`` is the natural one), up to ``push_max`` (default :data:`PUSH_MAX`; the result
+    says ``at_cap`` when it got there). A local optimum: a lower bound on the basin's edge."""
     return solve_recovery(
         pre, push_min, direction, duration, lim, disc, guesses, maximize=True, **kw
     )

@@ -30,7 +30,7 @@ from pathlib import Path
 
 import numpy as np
 
-from lipwalk_drake.analysis.basin import max_push, solve_recovery
+from lipwalk_drake.analysis.basin import CAP_TOL, PUSH_MAX, max_push, solve_recovery
 from lipwalk_drake.analysis.basin_guess import default_guesses, prepush_state, touchdowns
 from lipwalk_drake.analysis.basin_model import BasinLimits, Discretization, swing_rel_stance
 from lipwalk_drake.analysis.measures import ENERGY_TOL, energy_target
@@ -48,10 +48,17 @@ __all__ = [
     "run_map",
 ]
 
+#: Columns of basin.csv, one row per cell (``kind`` grid) or per phase's largest push found
+#: (``kind`` max). e_des, e_target (the planner's, max(E_des, e_floor)), e_end (terminal E_L)
+#: [J/kg]; mu, friction_use (max |F_x| / (mu F_z)), torque_use (max |u| / limit), mu_needed
+#: [-]; duration, onset, t_post, t_step2, t_step3, wall_time [s]; step2, step3, landing_gap
+#: [m]; magnitude [N]; q_err, drift [rad]; cone_excess, knot_cone_excess [N]; impacts 1 rigid
+#: impacts / 0 soft landings; at_cap 1 when a max row's magnitude is the search's cap
+#: (:data:`.basin.PUSH_MAX`: the edge is at least that), else 0; guess, mesh: text.
 COLUMNS = (
     "scenario", "e_des", "e_target", "mu", "duration", "impacts", "direction", "phase", "onset",
-    "kind", "magnitude", "status", "e_end", "t_post", "t_step2", "t_step3", "step2", "step3",
-    "friction_use", "torque_use", "q_err", "landing_gap", "cone_excess", "mu_needed",
+    "kind", "magnitude", "at_cap", "status", "e_end", "t_post", "t_step2", "t_step3", "step2",
+    "step3", "friction_use", "torque_use", "q_err", "landing_gap", "cone_excess", "mu_needed",
     "knot_cone_excess", "drift", "guess", "mesh", "wall_time",
 )  # fmt: skip
 DIRECTIONS = {"forward": 1.0, "backward": -1.0}
@@ -142,6 +149,7 @@ def _row(sc, lim, duration, direction, phase, onset, kind, rec) -> dict:
         "onset": onset,
         "kind": kind,
         "magnitude": rec.push,
+        "at_cap": bool(kind == "max" and rec.at_cap),
         "status": rec.status,
         "e_end": rec.e_end,
         "t_post": d[1],
@@ -303,13 +311,15 @@ def _bound(pre, sign, duration, lim, disc, best, arrays, solvers):
     """The largest magnitude found: maximized on the coarse mesh from the best recovered motion,
     then confirmed on the refined mesh (:func:`solve_recovery`); when the confirmation fails,
     bisected between the best recovered magnitude and that maximum (3 solves, each from the
-    last recovered motion and the maximizing one)."""
+    last recovered motion and the maximizing one). ``at_cap`` when the magnitude returned is at
+    the search's cap (:data:`.basin.PUSH_MAX`, within :data:`.basin.CAP_TOL`): the edge is at
+    least that."""
     t = time.perf_counter()
     m = max_push(pre, sign, duration, lim, disc, [("best", best.motion)], best.push,
                  iterations=400, refine=0)  # fmt: skip
     hi = m.push if m.motion is not None else best.push
     lo = best
-    if hi > best.push + 1.0:
+    if hi > best.push + CAP_TOL:
         g = [("max", m.motion), ("best", best.motion)]
         rec = solve_recovery(pre, hi, sign, duration, lim, disc, g, solvers, refine=1)
         if rec.recovered:
@@ -321,6 +331,7 @@ def _bound(pre, sign, duration, lim, disc, best, arrays, solvers):
                 rec = solve_recovery(pre, mid, sign, duration, lim, disc, g, solvers)
                 lo, hi = (rec, hi) if rec.recovered else (lo, mid)
     lo.wall_time = time.perf_counter() - t
+    lo.at_cap = bool(lo.push >= PUSH_MAX - CAP_TOL)
     return lo
 
 
@@ -337,14 +348,21 @@ def plot_map(
     the title names it): a panel per direction with the scenario's rows of this push
     ``duration`` [s], mu and E_des (:func:`.sweep.physical.panel_rows`), cells marked recovered
     (green circle), inaccurate (orange square) or not found (red cross), the physical bound
-    (:func:`.sweep.physical.physical_bound`: largest recovered magnitude per phase, black) and
-    the sweep's LIP bound (dashed; from the reference walk of ``after`` [s])."""
+    (:func:`.sweep.physical.physical_bound`: largest recovered magnitude per phase, black; a
+    magnitude at the search's cap marked as a lower bound, ">= 600 N") and the sweep's LIP
+    bound (dashed; from the reference walk of ``after`` [s])."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    from lipwalk_drake.analysis.sweep.physical import LANDINGS, panel_rows, physical_bound
+    from lipwalk_drake.analysis.sweep.physical import (
+        LANDINGS,
+        capped_points,
+        panel_rows,
+        physical_bound,
+    )
+    from lipwalk_drake.analysis.sweep.plots import mark_capped
 
     style = {"recovered": ("o", "#1a9850"), "inaccurate": ("s", "#fdae61"),
              "not_found": ("x", "#d62728")}  # fmt: skip
@@ -372,6 +390,7 @@ def plot_map(
             ph, fb = physical_bound(rows, sc.name, direction, *panel)
             if not np.isnan(fb).all():
                 ax.plot(ph, fb, "k*-", lw=1.5, label="physical bound (found)")
+                mark_capped(ax, capped_points(rows, sc.name, direction, *panel), "k")
             if arrays is not None:
                 try:
                     ph, fb = lip_bound(arrays, after, direction, duration, sc)

@@ -27,6 +27,8 @@ import numpy as np
 
 __all__ = [
     "LANDINGS",
+    "at_cap",
+    "capped_points",
     "panel_rows",
     "physical_bound",
     "physical_summary",
@@ -108,6 +110,37 @@ def physical_bound(
         edge[ph] = best
     ph = np.array(sorted(edge), dtype=float)
     return ph, np.array([edge[p] for p in ph], dtype=float)
+
+
+def at_cap(row: dict) -> bool:
+    """Whether a basin row's magnitude is the largest-push search's cap (its ``at_cap`` column
+    1; older CSVs have none: False) -- the edge there is at least that."""
+    try:
+        return float(row.get("at_cap")) == 1.0
+    except (TypeError, ValueError):
+        return False
+
+
+def capped_points(
+    basin: Sequence[dict],
+    scenario: str,
+    direction: str,
+    duration: float | str,
+    mu: float | str,
+    e_des: float | str,
+    impacts: bool = True,
+) -> list[tuple[float, float]]:
+    """(phase, magnitude [N]) of the panel's phases whose physical bound
+    (:func:`physical_bound`) is a row at the search's cap (:func:`at_cap`): a lower bound,
+    to be shown as ">= magnitude"."""
+    ph, fb = physical_bound(basin, scenario, direction, duration, mu, e_des, impacts)
+    bound = dict(zip(ph.tolist(), fb.tolist()))
+    out = set()
+    for r in panel_rows(basin, scenario, direction, duration, mu, e_des, impacts):
+        p, m = round(float(r["phase"]), 9), float(r["magnitude"])
+        if r["status"] == "recovered" and at_cap(r) and m >= bound.get(p, math.inf):
+            out.add((p, m))
+    return sorted(out)
 
 
 def within_physical(bound: tuple[np.ndarray, np.ndarray], phase: float, magnitude: float):

@@ -21,9 +21,9 @@ from matplotlib.figure import Figure
 
 from lipwalk_drake import lip, model
 from lipwalk_drake.analysis.sweep.grid import direction_angle
-from lipwalk_drake.analysis.sweep.physical import LANDINGS, physical_bound
+from lipwalk_drake.analysis.sweep.physical import LANDINGS, capped_points, physical_bound
 
-__all__ = ["bound_magnitude", "plot_sweep", "sweep_figures"]
+__all__ = ["bound_magnitude", "mark_capped", "plot_sweep", "sweep_figures"]
 
 
 def bound_magnitude(
@@ -58,6 +58,19 @@ def _edges(values: np.ndarray) -> np.ndarray:
         return np.array([v[0] - 0.5 * max(abs(v[0]), 1e-3), v[0] + 0.5 * max(abs(v[0]), 1e-3)])
     mid = 0.5 * (v[1:] + v[:-1])
     return np.concatenate(([v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]))
+
+
+def mark_capped(ax, points: Sequence[tuple[float, float]], color: str) -> None:
+    """Mark the physical bound's points at the search's cap ((phase, magnitude [N]),
+    :func:`.physical.capped_points`) as lower bounds: an open triangle and ">= F N"."""
+    if not points:
+        return
+    ph, mag = zip(*points)
+    ax.scatter(ph, mag, marker="^", s=70, facecolors="none", edgecolors=color, zorder=4,
+               label="at the search's cap (a lower bound)")  # fmt: skip
+    for p, m in points:
+        ax.annotate(f"\u2265 {m:.0f} N", (p, m), textcoords="offset points", xytext=(0, 7),
+                    ha="center", fontsize=8, color=color)  # fmt: skip
 
 
 def sweep_figures(
@@ -143,6 +156,7 @@ def sweep_figures(
                 if len(ph):
                     label = f"physical bound (found, {LANDINGS[bool(basin_impacts)]})"
                     ax.plot(ph, fb, "b*-", lw=1.5, label=label)
+                    mark_capped(ax, capped_points(basin, *key, basin_impacts), "b")
                     if not np.isnan(fb).all():
                         top = max(top, 1.05 * float(np.nanmax(fb)))
             if ax.get_legend_handles_labels()[0]:
