@@ -89,6 +89,34 @@ def test_the_terminal_energy_bound_is_the_planners_target_plus_the_walking_toler
     assert limits_for(load_scenario("paper_edes05"), margin=0.0).e_max == pytest.approx(0.5)
 
 
+def test_the_lip_geometry_is_the_planners():
+    """z0 and the step trigger X come from measures.lip_geometry: paper_edes05 plans on the COM
+    LIP, z0 = com_height = 0.61 m and X = 0.8 mu z0 (its energy target 0.5 J/kg schedules the
+    trigger ratio to com_trigger_ratio = 0.8); the paper's planner steps the hip at
+    X = 0.5 mu H = 0.15 m, and the terminal set keeps the COM height. BasinLimits' defaults are
+    paper_edes05's."""
+    from lipwalk_drake.analysis.basin_guess import hip_trigger
+    from lipwalk_drake.scenario import load_scenario
+
+    com = limits_for(load_scenario("paper_edes05"))
+    assert (com.z0, com.trigger_point) == (0.61, "com")
+    assert com.x_trigger == pytest.approx(0.8 * 0.4 * 0.61)
+    d = bm.BasinLimits()
+    assert (d.z0, d.trigger_point) == (0.61, "com") and d.x_trigger == pytest.approx(com.x_trigger)
+    hip = limits_for(load_scenario("paper_edes05", ["controller.mode=paper"]))
+    assert (hip.z0, hip.trigger_point) == (0.61, "hip")
+    assert hip.x_trigger == pytest.approx(0.5 * 0.4 * 0.75)
+    # the guess steps its hip where the planner steps: X less the COM's lead over the hip (at
+    # Table 2 the COM is 4.2 cm ahead of it, docs of planner.lip_point); the hip's X as it is
+    pre = bm.PrePush(model.table2_positions(), np.zeros(7), model.RIGHT, 0.1, (0.0, 0.0))
+    plant, ctx, _ = bm._plants()[float]
+    plant.SetPositions(ctx, pre.q)
+    lead = plant.CalcCenterOfMassPositionInWorld(ctx)[0] - pre.q[model.Q_X]
+    assert lead == pytest.approx(0.042, abs=5e-4)
+    assert hip_trigger(pre, com) == pytest.approx(0.8 * 0.4 * 0.61 - lead)
+    assert hip_trigger(pre, hip) == pytest.approx(0.15)
+
+
 def test_cli_parses_the_map_arguments():
     p = argparse.ArgumentParser()
     add_subparser(p.add_subparsers(dest="command"))

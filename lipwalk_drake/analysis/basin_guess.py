@@ -5,10 +5,10 @@
   controller would be in, and what it would do without the push), time-scaled onto the
   optimization's four segments.
 * :func:`lip_motion`: a LIP / capture-point plan (hip as the point mass at its current height):
-  the push integrated on the LIP, a step timed by the trigger distance and placed by the energy
-  rule of eq (15) (forward) or behind the capture point (when the push makes the COM fall
-  back), joint angles by planar inverse kinematics, torques and ground force by least squares
-  on the dynamics.
+  the push integrated on the LIP, a step timed by the planner's trigger (:func:`hip_trigger`)
+  and placed by the energy rule of eq (15) (forward) or behind the capture point (when the push
+  makes the COM fall back), joint angles by planar inverse kinematics, torques and ground force
+  by least squares on the dynamics.
 """
 
 from __future__ import annotations
@@ -35,6 +35,7 @@ from lipwalk_drake.dynamics import PAPER_TO_PLANT
 __all__ = [
     "default_guesses",
     "fill_dynamics",
+    "hip_trigger",
     "leg_angles",
     "lip_motion",
     "prepush_state",
@@ -190,6 +191,16 @@ def _ik(
     return qe
 
 
+def hip_trigger(pre: PrePush, lim: BasinLimits) -> float:
+    """The hip's distance [m] past the stance foot at which the planner steps: its trigger X
+    (``lim.x_trigger``, :func:`.measures.lip_geometry`), less the COM's lead over the hip at
+    ``pre`` when X is the COM's (the guess's point mass is the hip)."""
+    if lim.trigger_point != "com":
+        return lim.x_trigger
+    q = np.asarray(pre.q, dtype=float)
+    return lim.x_trigger - (model.com_position(q)[0] - float(q[model.Q_X]))
+
+
 def lip_motion(
     pre: PrePush,
     push: float,
@@ -197,11 +208,16 @@ def lip_motion(
     duration: float,
     lim: BasinLimits,
     e_target: float,
-    x_trigger: float = 0.12,
+    x_trigger: float | None = None,
     clearance: float = 0.05,
     n: int = 41,
 ) -> Motion:
-    """A LIP / capture-point guess (module docstring) for a push of ``push`` [N]."""
+    """A LIP / capture-point guess (module docstring) for a push of ``push`` [N] in
+    ``direction`` (+1 / -1) lasting ``duration`` [s], its steps placed for the energy
+    ``e_target`` [J/kg]. A step is taken when the hip is ``x_trigger`` [m] past the stance foot;
+    by default where the planner steps (:func:`hip_trigger`)."""
+    if x_trigger is None:
+        x_trigger = hip_trigger(pre, lim)
     st = pre.stance
     H = float(pre.q[model.Q_Z] - pre.foot[1])
     tc = math.sqrt(H / G)

@@ -33,7 +33,7 @@ import numpy as np
 from lipwalk_drake.analysis.basin import CAP_TOL, PUSH_MAX, max_push, solve_recovery
 from lipwalk_drake.analysis.basin_guess import default_guesses, prepush_state, touchdowns
 from lipwalk_drake.analysis.basin_model import BasinLimits, Discretization, swing_rel_stance
-from lipwalk_drake.analysis.measures import ENERGY_TOL, energy_target
+from lipwalk_drake.analysis.measures import ENERGY_TOL, energy_target, lip_geometry
 from lipwalk_drake.analysis.table import append_csv, fmt, read_table, write_csv
 
 __all__ = [
@@ -65,16 +65,25 @@ DIRECTIONS = {"forward": 1.0, "backward": -1.0}
 
 
 def limits_for(scenario, impacts: bool = True, margin: float = ENERGY_TOL) -> BasinLimits:
-    """The scenario's friction, torque limit, fall criteria and COM height, and the terminal
+    """The scenario's friction, torque limit, fall criteria, LIP geometry and the terminal
     energy bound: the planner's energy target (max(E_des, e_floor),
     :func:`.measures.energy_target`) + ``margin`` [J/kg] (default the walking target's
-    tolerance, :data:`.measures.ENERGY_TOL`)."""
+    tolerance, :data:`.measures.ENERGY_TOL`).
+
+    z0 [m] and the step trigger X [m] are the planner's (:func:`.measures.lip_geometry`). The
+    terminal set is a LIP of the whole-body COM (its E_L from the COM and the angular momentum
+    about the foot), so a planner whose LIP point is the hip (the paper's) lends it only X: its
+    z0 is the hip height, and the COM's height is then ``planner.com_height`` (the COM over the
+    stance foot at Table 2)."""
+    geo = lip_geometry(scenario)
     return BasinLimits(
         mu=float(scenario.contact.mu),
         torque_limit=float(scenario.controller.torque_limit),
         max_pitch=float(scenario.fall.max_pitch),
         min_hip_height=float(scenario.fall.min_hip_height),
-        z0=float(scenario.planner.com_height),
+        z0=geo.z0 if geo.point == "com" else float(scenario.planner.com_height),
+        x_trigger=geo.X,
+        trigger_point=geo.point,
         e_max=energy_target(scenario) + margin,
         impacts=impacts,
     )

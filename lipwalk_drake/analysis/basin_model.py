@@ -71,7 +71,11 @@ class BasinLimits:
     max_pitch: float = 0.8  # [rad], scenario.FallConfig
     min_hip_height: float = 0.6  # [m], scenario.FallConfig
     knee_range: tuple[float, float] = (0.0, 2.6)  # [rad]
-    z0: float = 0.61  # [m], planner.com_height
+    # The COM LIP of the terminal set and of the guesses' step timing; the defaults are
+    # paper_edes05's, limits_for takes them from the scenario (measures.lip_geometry):
+    z0: float = 0.61  # [m], LIP height of the COM
+    x_trigger: float = 0.1952  # [m], the planner's step trigger X (0.8 mu z0 at paper_edes05)
+    trigger_point: str = "com"  # what x_trigger is measured for: "com" (else "hip")
     e_max: float = 0.65  # [J/kg], terminal orbit energy bound
     e_min: float = -np.inf  # [J/kg], terminal orbit energy lower bound (none: see docstring)
     l_cm_max: float = 5.0  # [kg m^2/s], terminal |L about the COM|
