@@ -19,6 +19,7 @@ from lipwalk_drake.analysis.measures import ENERGY_TOL, energy_target
 
 QE = np.array([0.71, -0.36, -0.48, 0.96, 0.03])  # Table 2 with a slight torso pitch [rad]
 QD = np.array([0.4, -0.9, 1.5, -2.0, 0.1])  # [rad/s]
+PITCH = bm.PITCH_E
 
 
 @pytest.mark.parametrize("stance", [model.RIGHT, model.LEFT])
@@ -182,23 +183,56 @@ def test_push_far_beyond_the_robot_is_not_found(steady):
     assert rec.motion is None or rec.status == "inaccurate"
 
 
-def test_a_motion_outside_the_friction_cone_is_not_accurate():
-    """check_motion's friction verdict: a ground force over mu at the program's own points
-    (knot_cone_excess) fails the check whatever the integration says."""
-    lim = bm.BasinLimits()
-    n = 3
-    t = np.linspace(0.0, 0.02, n)
-    qdd, lam = bm.forward_dynamics(QE, np.zeros(5), np.zeros(4), model.RIGHT, 0.0)
-    seg = bm.Segment(
-        t, np.tile(QE, (n, 1)), np.zeros((n, 5)), np.tile(qdd, (n, 1)), np.zeros((n, 4)),
-        np.tile(lam, (n, 1)), model.RIGHT,
+def _true_motion(T: float = 0.02) -> bm.Segment:
+    """One collocation interval (knot, midpoint, knot) over ``T`` [s] that satisfies the pinned
+    dynamics: from QE at rest under the constant torques that least cancel its accelerations
+    (the robot tips slowly about the foot), integrated by RK4 at 0.05 ms -- not the check's
+    1 ms -- with q_e'' and the ground force of the dynamics at each point."""
+    st, z = model.RIGHT, np.zeros(5)
+    a0 = bm.forward_dynamics(QE, z, np.zeros(4), st, 0.0)[0]
+    B = np.array([bm.forward_dynamics(QE, z, e, st, 0.0)[0] - a0 for e in np.eye(4)]).T
+    u = np.linalg.lstsq(B, -a0, rcond=None)[0]
+
+    def f(x):
+        return np.r_[x[5:], bm.forward_dynamics(x[:5], x[5:], u, st, 0.0)[0]]
+
+    x, h, pts = np.r_[QE, z], 5e-5, [np.r_[QE, z]]
+    for k in range(int(round(T / h))):
+        k1 = f(x)
+        k2 = f(x + h / 2 * k1)
+        k3 = f(x + h / 2 * k2)
+        x = x + h / 6 * (k1 + 2 * k2 + 2 * k3 + f(x + h * k3))
+        if (k + 1) % int(round(T / 2 / h)) == 0:
+            pts.append(x)
+    qe, qd = np.array(pts)[:, :5], np.array(pts)[:, 5:]
+    dyn = [bm.forward_dynamics(a, b, u, st, 0.0) for a, b in zip(qe, qd)]
+    return bm.Segment(
+        np.array([0.0, T / 2, T]), qe, qd, np.array([d[0] for d in dyn]), np.tile(u, (3, 1)),
+        np.array([d[1] for d in dyn]), st,
     )  # fmt: skip
+
+
+def test_a_motion_outside_the_friction_cone_is_not_accurate():
+    """check_motion's friction verdict at the program's own points: a motion that satisfies the
+    dynamics (its integration error checked) passes with its own ground force, and fails when
+    its knot forces leave the cone by 5 N although its integration is unchanged."""
+    lim = bm.BasinLimits()
+    seg = _true_motion()
+    assert seg.qe[-1, PITCH] > QE[PITCH] + 1e-5  # it moves: tipping forward about the foot
     ok = bm.check_motion(bm.Motion([seg], [], 0.0), lim, 1.0)
-    assert ok["knot_cone_excess"] == pytest.approx(abs(lam[0]) - lim.mu * lam[1])
-    assert ok["mu_needed"] >= 0.0
-    over = np.tile([lim.mu * lam[1] + 5.0, lam[1]], (n, 1))
+    # the check's 1 ms RK4 ends where the 0.05 ms one did: far inside the solver's 1e-4
+    assert ok["q_err"] < 1e-9 and ok["qd_err"] < 1e-7
+    ratio = np.abs(seg.lam[:, 0]) / seg.lam[:, 1]
+    assert ratio.max() < 0.1 and ok["mu_needed"] == pytest.approx(ratio.max(), rel=0.02)
+    assert ok["knot_cone_excess"] == pytest.approx(
+        np.max(np.abs(seg.lam[:, 0]) - 0.4 * seg.lam[:, 1])
+    )
+    assert ok["accurate"]
+    over = np.tile([lim.mu * seg.lam[0, 1] + 5.0, seg.lam[0, 1]], (3, 1))
     bad = bm.check_motion(bm.Motion([dc_replace(seg, lam=over)], [], 0.0), lim, 1.0)
     assert bad["knot_cone_excess"] == pytest.approx(5.0) and not bad["accurate"]
+    for k in ("q_err", "qd_err", "mu_needed", "cone_excess"):  # the integration: unchanged
+        assert bad[k] == ok[k]
 
 
 # --- the map's bookkeeping (no solver) ---------------------------------------------------------
