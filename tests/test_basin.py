@@ -212,6 +212,34 @@ def _true_motion(T: float = 0.02) -> bm.Segment:
     )  # fmt: skip
 
 
+def test_the_acceptance_tolerances_mean_what_their_comments_say():
+    """The physical equivalents written beside BasinLimits' acc_* and basin.TOL, at Table 2
+    (right leg in stance): 0.01 rad moves the COM at most 7 mm and the swing foot 8 mm, the
+    solver's 1e-4 on the cone rows is 0.038 N (within acc_knot = 0.05 N), acc_energy is 13 % of
+    the 0.15 J/kg terminal margin."""
+    from lipwalk_drake.analysis.basin import TOL
+    from lipwalk_drake.dynamics import PAPER_TO_PLANT
+
+    lim = bm.BasinLimits()
+    qe = model.table2_positions()[PAPER_TO_PLANT]
+
+    def com(x):
+        q, _, _ = bm.plant_state(x, np.zeros(5), np.zeros(5), model.RIGHT)
+        return np.array(model.com_position(q))
+
+    def swing(x):
+        return np.array(bm.swing_rel_stance(x, model.RIGHT))
+
+    moves = [
+        (np.linalg.norm(com(qe + d) - com(qe)), np.linalg.norm(swing(qe + d) - swing(qe)))
+        for d in lim.acc_q * np.eye(5)
+    ]
+    assert 0.006 < max(c for c, _ in moves) <= 0.007
+    assert 0.007 < max(f for _, f in moves) <= 0.008
+    assert TOL * bm.LAM_S == pytest.approx(0.038, abs=5e-4) and TOL * bm.LAM_S < lim.acc_knot
+    assert lim.acc_energy / ENERGY_TOL == pytest.approx(0.13, abs=0.005)
+
+
 def test_a_motion_outside_the_friction_cone_is_not_accurate():
     """check_motion's friction verdict at the program's own points: a motion that satisfies the
     dynamics (its integration error checked) passes with its own ground force, and fails when

@@ -100,6 +100,7 @@ from lipwalk_drake.analysis.measures import FZ_LOADED
 __all__ = [
     "CAP_TOL",
     "PUSH_MAX",
+    "TOL",
     "BasinLimits",
     "Discretization",
     "Recovery",
@@ -108,6 +109,17 @@ __all__ = [
     "solve_recovery",
 ]
 
+
+#: A solver's motion is taken when every constraint holds within TOL in the program's scaled
+#: units (``result.GetInfeasibleConstraintNames``): 0.01 N (N m) on the knot dynamics (residual
+#: / RES_S = 100 N), 1e-3 N s on the touchdown impacts (/ IMP_S = 10 N s), 0.04 N on the friction
+#: cone and the ground-force boxes (/ LAM_S = m g = 382 N), 0.015 N m on the torque limit
+#: (/ 150 N m), 1e-4 rad and rad/s on the collocation defects (0.08 mm at the 0.8 m leg),
+#: 0.1 mm on the touchdown and hip heights and on x_c, 1e-4 J/kg on the terminal energy: each
+#: far below what the discretization check allows (:class:`.basin_model.BasinLimits` acc_*), so
+#: the check, not the solver, decides. The solvers are asked for 1e-6 (SNOPT's major
+#: feasibility tolerance, IPOPT's constr_viol_tol), so a converged motion meets TOL with room.
+TOL = 1e-4
 
 #: The cap of the largest-push search [N]: :func:`max_push` maximizes the magnitude up to it. A
 #: bound on the search, not on the robot: 600 N for 0.1 s is 60 N s, a 1.5 m/s change of the
@@ -369,7 +381,7 @@ def solve_recovery(
     guesses: list[tuple[str, Motion]],
     solvers: tuple[str, ...] = ("snopt",),
     iterations: int = 200,
-    tol: float = 1e-4,
+    tol: float = TOL,
     maximize: bool = False,
     push_max: float = PUSH_MAX,
     refine: int = 1,

@@ -94,13 +94,35 @@ class BasinLimits:
     # integrated ground force needs a friction coefficient of at most mu + acc_mu where it is
     # loaded (F_z >= FZ_LOADED) and leaves the cone by at most acc_force [N] where it is not;
     # at the program's own points the cone must hold to the solver's tolerance (acc_knot [N]).
-    # (An absolute 19 N allowance passed motions that needed mu = 0.56 between knots.)
+    # (An absolute 19 N allowance passed motions that needed mu = 0.56 between knots.) What each
+    # allows (Table 2, m = 38.9 kg, m g = 382 N; intervals of 17-97 ms in docs/basin.md's run):
+    #
+    # 0.01 rad at an interval's end: at most 7 mm of the COM and 8 mm of the swing foot (the
+    # stance hip moves both by 0.65 and 0.75 m/rad, the most of any joint) -- a local error that
+    # feedback corrects, small against 0.15-0.4 m steps and the terminal 5 cm COM band; the 41
+    # motions recovered in docs/basin.md's run have 1.5e-3 rad (median), 4.2e-3 rad at most.
     acc_q: float = 0.01
+    # 0.2 rad/s: on the swing knee 5 mm/s of COM velocity (0.023 m/rad) and, over a 30 ms
+    # interval, a mean acceleration error of 7 rad/s^2, about 2 N m (M = 0.27 kg m^2, 1.2 % of
+    # the 150 N m limit); on the stance hip 0.13 m/s of COM velocity (0.13 J/kg at 1 m/s),
+    # which the terminal energy check (acc_energy) bounds where it matters, at the end.
     acc_qd: float = 0.2
+    # 3 mm: the simulated point contact's own scale (it sinks ~2 mm under the robot's weight,
+    # SwingConfig.clearance), a tenth of the 0.03 m swing clearance; that run's motions land
+    # within 0.3 mm.
     acc_landing: float = 0.003
+    # 0.02 J/kg: 13 % of the 0.15 J/kg margin of the terminal energy bound (ENERGY_TOL); at the
+    # gait's ~1 m/s it is 0.02 m/s of the LIP velocity (dE = v dv).
     acc_energy: float = 0.02
+    # 0.01: mu + 0.01 = 0.41 at mu = 0.4 (2.5 %), at full load 3.8 N of tangential force past
+    # the cone: the error of the torques interpolated linearly between the program's points
+    # (the points themselves hold the cone to acc_knot); edge motions need 0.400-0.409.
     acc_mu: float = 0.01
+    # 2 N (0.5 % of the weight) where F_z < FZ_LOADED = 20 N, near lift-off and touchdown,
+    # where the cone is at most 8 N wide and |F_x| / F_z means nothing.
     acc_force: float = 2.0
+    # 0.05 N: the solver's own feasibility on the cone rows (tol = 1e-4 of LAM_S = 382 N is
+    # 0.038 N, rounded up): the program's points hold the cone as exactly as any constraint.
     acc_knot: float = 0.05
 
 
