@@ -12,10 +12,11 @@ again from the motion of a larger push that was; then the largest recoverable ma
 maximized (``kind = max`` rows: a lower bound on the basin's edge). A rerun keeps the columns
 already fully recovered and solves the others again.
 
-Writes ``<out>/basin.csv`` (one row per cell; columns :data:`COLUMNS`) and
-``<out>/basin_<scenario>.png`` (recovered / not found per cell, the physical bound per phase and
-the LIP bound of ``lipwalk sweep`` for comparison). ``not_found`` is not a proof of
-infeasibility: an NLP solver proves nothing.
+Writes ``<out>/basin.csv`` (one row per cell; columns :data:`COLUMNS`; rigid-impact and
+``--soft`` rows may share it) and ``<out>/basin_<scenario>.png`` (``_soft.png`` for soft
+landings: recovered / not found per cell, the physical bound per phase, a bound at the search's
+cap marked ">= 600 N", and the LIP bound of ``lipwalk sweep`` for comparison). ``not_found``
+is not a proof of infeasibility: an NLP solver proves nothing.
 """
 
 from __future__ import annotations
