@@ -129,7 +129,8 @@ def test_sweep_cli_refuses_a_missing_basin_file(tmp_path, capsys):
     p = argparse.ArgumentParser()
     cli.add_subparser(p.add_subparsers(dest="command"))
     args = p.parse_args(["sweep", "paper_edes05", "--basin", str(tmp_path / "none.csv")])
-    assert args.basin == tmp_path / "none.csv"
+    assert args.basin == tmp_path / "none.csv" and not args.soft_landings
+    assert p.parse_args(["sweep", "paper_edes05", "--soft-landings"]).soft_landings
     assert cli.main(args) == 2
     assert "none.csv" in capsys.readouterr().err
 

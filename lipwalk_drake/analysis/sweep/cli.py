@@ -106,7 +106,7 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
         "pushes inside it that walk on (default: none)",
     )
     p.add_argument(
-        "--basin-soft",
+        "--soft-landings",
         action="store_true",
         help="take the physical bound from the basin's soft-landing rows (lipwalk basin --soft) "
         "(default: off, its rows with rigid impacts)",
@@ -158,12 +158,12 @@ def main(args: argparse.Namespace) -> int:
         f"{n_ok} survived"
     )
     if basin is not None:
-        summary = physical_summary(result.rows, basin, impacts=not args.basin_soft)
-        print(f"  physical bound of {args.basin} ({LANDINGS[not args.basin_soft]}):")
+        summary = physical_summary(result.rows, basin, impacts=not args.soft_landings)
+        print(f"  physical bound of {args.basin} ({LANDINGS[not args.soft_landings]}):")
         for line in summary_lines(summary):
             print(f"  {line}")
     if not args.no_plot:
         prefix = out.with_suffix("")
-        for path in plot_sweep(result.rows, result.refs, prefix, basin, not args.basin_soft):
+        for path in plot_sweep(result.rows, result.refs, prefix, basin, not args.soft_landings):
             print(f"  heat map: {path}")
     return 1 if result.errors else 0
