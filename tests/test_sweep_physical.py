@@ -99,7 +99,8 @@ def test_the_heat_map_draws_the_physical_bound_beside_the_lip_bound():
     rows = [_cell(ph, m, "1") for ph in (0.0, 0.5, 1.0) for m in (0, 100, 200)]
     fig = sweep_figures(rows, {}, BASIN)["0.5"]
     (ax,) = fig.axes
-    (line,) = [ln for ln in ax.get_lines() if ln.get_label() == "physical bound (found)"]
+    label = "physical bound (found, rigid impacts)"
+    (line,) = [ln for ln in ax.get_lines() if ln.get_label() == label]
     np.testing.assert_allclose(line.get_ydata(), [350.0, 150.0, 100.0])
     assert ax.get_ylim()[1] >= 350.0  # the bound is shown above the grid
     assert not any(ln.get_label().startswith("physical") for ln in sweep_figures(rows, {})["0.5"]
@@ -128,7 +129,8 @@ def test_sweep_cli_refuses_a_missing_basin_file(tmp_path, capsys):
     p = argparse.ArgumentParser()
     cli.add_subparser(p.add_subparsers(dest="command"))
     args = p.parse_args(["sweep", "paper_edes05", "--basin", str(tmp_path / "none.csv")])
-    assert args.basin == tmp_path / "none.csv"
+    assert args.basin == tmp_path / "none.csv" and not args.soft_landings
+    assert p.parse_args(["sweep", "paper_edes05", "--soft-landings"]).soft_landings
     assert cli.main(args) == 2
     assert "none.csv" in capsys.readouterr().err
 
@@ -150,3 +152,53 @@ def test_a_phase_where_nothing_was_recovered_bounds_no_cell_next_to_it():
     assert phys.within_physical(b, 0.25, 50.0) is None  # beside the empty phase
     assert phys.within_physical(b, 0.5, 50.0) is None
     assert phys.within_physical(b, 0.75, 50.0) is None
+
+
+def test_rigid_impact_and_soft_landing_rows_make_separate_bounds():
+    """``lipwalk basin --soft`` writes into the same CSV: the bound of one landing model (rigid
+    impacts unless asked) never takes the other's rows -- in the bound, the summary and the
+    heat map, which names the model it drew."""
+    basin = [
+        _basin_row(0.0, 200, "recovered", impacts="1"),
+        _basin_row(0.0, 450, "recovered", impacts="0"),
+        _basin_row(0.5, 150, "recovered", impacts="1"),
+        _basin_row(0.5, 300, "recovered", impacts="0"),
+        _basin_row(1.0, 100, "not_found", impacts="1"),
+        _basin_row(1.0, 250, "recovered", impacts="0"),
+    ]
+    ph, fb = phys.physical_bound(basin, *PANEL)
+    assert list(ph) == [0.0, 0.5, 1.0]
+    assert fb[0] == 200.0 and fb[1] == 150.0 and np.isnan(fb[2])  # nothing rigid at phase 1
+    _, soft = phys.physical_bound(basin, *PANEL, impacts=False)
+    np.testing.assert_allclose(soft, [450.0, 300.0, 250.0])
+    cells = [_cell(0.0, 300, "1"), _cell(1.0, 200, "1")]
+    rigid = phys.physical_summary(cells, basin)["forward"]
+    assert (rigid["inside"], rigid["outside"], rigid["unjudged"]) == (0, 1, 1)
+    landed = phys.physical_summary(cells, basin, impacts=False)["forward"]
+    assert (landed["inside"], landed["walk_on"], landed["outside"]) == (2, 2, 0)
+    rows = [_cell(ph, m, "1") for ph in (0.0, 0.5, 1.0) for m in (0, 100, 200)]
+    for impacts, want in ((True, [200.0, 150.0, np.nan]), (False, [450.0, 300.0, 250.0])):
+        (ax,) = sweep_figures(rows, {}, basin, impacts)["0.5"].axes
+        (line,) = [ln for ln in ax.get_lines() if ln.get_label().startswith("physical")]
+        kind = "rigid impacts" if impacts else "soft landings"
+        assert line.get_label() == f"physical bound (found, {kind})"
+        np.testing.assert_allclose(line.get_ydata(), want)
+
+
+def test_a_bound_at_the_search_cap_is_marked_as_a_lower_bound():
+    """A max row with at_cap 1 (the largest-push search stopped at its 600 N cap) is the bound
+    at its phase, drawn as ">= 600 N"; a max row below its phase's grid is not marked."""
+    basin = [
+        _basin_row(0.0, 200, "recovered", kind="grid"),
+        _basin_row(0.0, 600, "recovered", kind="max", at_cap="1"),
+        _basin_row(0.5, 650, "recovered", kind="grid"),  # the grid went beyond the cap
+        _basin_row(0.5, 600, "recovered", kind="max", at_cap="1"),
+        _basin_row(1.0, 300, "recovered", kind="max", at_cap="0"),
+    ]
+    assert phys.capped_points(basin, *PANEL) == [(0.0, 600.0)]
+    assert phys.at_cap({"at_cap": 1.0}) and not phys.at_cap({}) and not phys.at_cap({"at_cap": ""})
+    rows = [_cell(ph, m, "1") for ph in (0.0, 0.5, 1.0) for m in (0, 100, 200)]
+    (ax,) = sweep_figures(rows, {}, basin)["0.5"].axes
+    assert [(t.get_text(), t.xy) for t in ax.texts if t.get_text().startswith("\u2265")] == [
+        ("\u2265 600 N", (0.0, 600.0))
+    ]

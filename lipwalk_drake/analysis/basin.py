@@ -31,9 +31,10 @@ released (its vertical velocity after the impact >= 0). Double support is instan
 v_L = L / (m z0) and Tc = sqrt(z0 / g):
 
 - orbit energy E_L = v_L^2 / 2 - g x_c^2 / (2 z0) (eq 3) <= ``e_max`` (the planner's tracked
-  energy + 0.15 J/kg, the walking target's tolerance). E_L uses L because L about the foot obeys
-  dL/dt = m g x_c exactly whatever the limbs do: in steady walking it stays within 0.04 J/kg over
-  a stance while the COM-velocity energy swings by 0.35 J/kg with the swing leg;
+  energy + 0.15 J/kg, the walking target's tolerance :data:`.measures.ENERGY_TOL`). E_L uses L
+  because L about the foot obeys dL/dt = m g x_c exactly whatever the limbs do: in steady
+  walking it stays within 0.04 J/kg over a stance while the COM-velocity energy swings by
+  0.35 J/kg with the swing leg;
 - the COM walks on forward: v_L >= 0 and x_c + Tc v_L >= 0 (it passes over the foot);
 - x_c <= mu z0: a LIP farther ahead cannot be held without slipping (eq 10);
 - a touchdown: the third stance ends as every stance of a gait does, the swing foot on the
@@ -97,6 +98,9 @@ from lipwalk_drake.analysis.basin_model import (
 from lipwalk_drake.analysis.measures import FZ_LOADED
 
 __all__ = [
+    "CAP_TOL",
+    "PUSH_MAX",
+    "TOL",
     "BasinLimits",
     "Discretization",
     "Recovery",
@@ -106,6 +110,28 @@ __all__ = [
 ]
 
 
+#: A solver's motion is taken when every constraint holds within TOL in the program's scaled
+#: units (``result.GetInfeasibleConstraintNames``): 0.01 N (N m) on the knot dynamics (residual
+#: / RES_S = 100 N), 1e-3 N s on the touchdown impacts (/ IMP_S = 10 N s), 0.04 N on the friction
+#: cone and the ground-force boxes (/ LAM_S = m g = 382 N), 0.015 N m on the torque limit
+#: (/ 150 N m), 1e-4 rad and rad/s on the collocation defects (0.08 mm at the 0.8 m leg),
+#: 0.1 mm on the touchdown and hip heights and on x_c, 1e-4 J/kg on the terminal energy: each
+#: far below what the discretization check allows (:class:`.basin_model.BasinLimits` acc_*), so
+#: the check, not the solver, decides. The solvers are asked for 1e-6 (SNOPT's major
+#: feasibility tolerance, IPOPT's constr_viol_tol), so a converged motion meets TOL with room.
+TOL = 1e-4
+
+#: The cap of the largest-push search [N]: :func:`max_push` maximizes the magnitude up to it. A
+#: bound on the search, not on the robot: 600 N for 0.1 s is 60 N s, a 1.5 m/s change of the
+#: 38.9 kg robot's COM velocity -- more than its walking speed (about 1 m/s at paper_edes05) and
+#: six times the paper's 100 N push. A result at the cap is a lower bound ">= 600 N"
+#: (``Recovery.at_cap``).
+PUSH_MAX = 600.0
+#: A maximized magnitude within CAP_TOL [N] of the cap counts as at the cap: the search's own
+#: resolution (a maximum less than 1 N above the best push counts as no gain, ``basin_map``).
+CAP_TOL = 1.0
+
+
 @dc.dataclass
 class Recovery:
     """The answer for one push: ``status`` "recovered", "inaccurate" or "not_found" (never
@@ -113,7 +139,9 @@ class Recovery:
     solver that produced it, the push magnitude [N], the terminal orbit energy E_L [J/kg], the
     segment durations [s], the peak friction use max |lambda_x| / (mu lambda_z) and torque use
     max |u| / limit, the discretization check (:func:`.basin_model.check_motion`), the mesh
-    (intervals per segment), wall time [s] and one line per solver attempt."""
+    (intervals per segment), wall time [s] and one line per solver attempt; ``at_cap``: the
+    magnitude of a maximization is at its cap (:data:`PUSH_MAX`): the search looked no higher,
+    so the edge is at least that."""
 
     status: str
     motion: Motion | None
@@ -128,6 +156,7 @@ class Recovery:
     mesh: tuple[int, ...] = ()
     wall_time: float = 0.0
     attempts: list[str] = dc.field(default_factory=list)
+    at_cap: bool = False
 
     @property
     def recovered(self) -> bool:
@@ -352,17 +381,18 @@ def solve_recovery(
     guesses: list[tuple[str, Motion]],
     solvers: tuple[str, ...] = ("snopt",),
     iterations: int = 200,
-    tol: float = 1e-4,
+    tol: float = TOL,
     maximize: bool = False,
-    push_max: float = 600.0,
+    push_max: float = PUSH_MAX,
     refine: int = 1,
 ) -> Recovery:
     """Search a recovery from ``pre`` for a push of ``push`` [N] in ``direction`` (+1 / -1)
     lasting ``duration`` [s], from each guess in turn with each solver, until a motion is
     feasible (every constraint within ``tol``, scaled units) and passes the discretization check
     -- when it fails, the motion is re-solved on a mesh twice as fine, up to ``refine`` times.
-    With ``maximize`` the magnitude is a variable in [push, push_max] and the largest one found
-    is returned (:func:`max_push`)."""
+    With ``maximize`` the magnitude is a variable in [push, push_max] [N] and the largest one
+    found is returned (:func:`max_push`), ``at_cap`` when it is within :data:`CAP_TOL` of
+    ``push_max``."""
     t0 = time.perf_counter()
     rng = (push, push_max) if maximize else push
     attempts: list[str] = []
@@ -396,6 +426,7 @@ def solve_recovery(
         best = Recovery("not_found", None, push=push)
     best.wall_time = time.perf_counter() - t0
     best.attempts = attempts
+    best.at_cap = bool(maximize and best.motion is not None and best.push >= push_max - CAP_TOL)
     return best
 
 
@@ -448,7 +479,8 @@ def max_push(
 ) -> Recovery:
     """The largest push magnitude [N] (at least ``push_min``) for which a recovery was found,
     the magnitude maximized as a decision variable from each guess (a motion recovered at
-    ``push_min`` is the natural one). A local optimum: a lower bound on the basin's edge."""
+    ``push_min`` is the natural one), up to ``push_max`` (default :data:`PUSH_MAX`; the result
+    says ``at_cap`` when it got there). A local optimum: a lower bound on the basin's edge."""
     return solve_recovery(
         pre, push_min, direction, duration, lim, disc, guesses, maximize=True, **kw
     )

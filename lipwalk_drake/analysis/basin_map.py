@@ -12,16 +12,16 @@ again from the motion of a larger push that was; then the largest recoverable ma
 maximized (``kind = max`` rows: a lower bound on the basin's edge). A rerun keeps the columns
 already fully recovered and solves the others again.
 
-Writes ``<out>/basin.csv`` (one row per cell; columns :data:`COLUMNS`) and
-``<out>/basin_<scenario>.png`` (recovered / not found per cell, the physical bound per phase and
-the LIP bound of ``lipwalk sweep`` for comparison). ``not_found`` is not a proof of
-infeasibility: an NLP solver proves nothing.
+Writes ``<out>/basin.csv`` (one row per cell; columns :data:`COLUMNS`; rigid-impact and
+``--soft`` rows may share it) and ``<out>/basin_<scenario>.png`` (``_soft.png`` for soft
+landings: recovered / not found per cell, the physical bound per phase, a bound at the search's
+cap marked ">= 600 N", and the LIP bound of ``lipwalk sweep`` for comparison). ``not_found``
+is not a proof of infeasibility: an NLP solver proves nothing.
 """
 
 from __future__ import annotations
 
 import argparse
-import csv
 import hashlib
 import math
 import sys
@@ -31,9 +31,11 @@ from pathlib import Path
 
 import numpy as np
 
-from lipwalk_drake.analysis.basin import max_push, solve_recovery
+from lipwalk_drake.analysis.basin import CAP_TOL, PUSH_MAX, max_push, solve_recovery
 from lipwalk_drake.analysis.basin_guess import default_guesses, prepush_state, touchdowns
 from lipwalk_drake.analysis.basin_model import BasinLimits, Discretization, swing_rel_stance
+from lipwalk_drake.analysis.measures import ENERGY_TOL, energy_target, lip_geometry
+from lipwalk_drake.analysis.table import append_csv, fmt, read_table, write_csv
 
 __all__ = [
     "COLUMNS",
@@ -47,27 +49,42 @@ __all__ = [
     "run_map",
 ]
 
+#: Columns of basin.csv, one row per cell (``kind`` grid) or per phase's largest push found
+#: (``kind`` max). e_des, e_target (the planner's, max(E_des, e_floor)), e_end (terminal E_L)
+#: [J/kg]; mu, friction_use (max |F_x| / (mu F_z)), torque_use (max |u| / limit), mu_needed
+#: [-]; duration, onset, t_post, t_step2, t_step3, wall_time [s]; step2, step3, landing_gap
+#: [m]; magnitude [N]; q_err, drift [rad]; cone_excess, knot_cone_excess [N]; impacts 1 rigid
+#: impacts / 0 soft landings; at_cap 1 when a max row's magnitude is the search's cap
+#: (:data:`.basin.PUSH_MAX`: the edge is at least that), else 0; guess, mesh: text.
 COLUMNS = (
     "scenario", "e_des", "e_target", "mu", "duration", "impacts", "direction", "phase", "onset",
-    "kind", "magnitude", "status", "e_end", "t_post", "t_step2", "t_step3", "step2", "step3",
-    "friction_use", "torque_use", "q_err", "landing_gap", "cone_excess", "mu_needed",
+    "kind", "magnitude", "at_cap", "status", "e_end", "t_post", "t_step2", "t_step3", "step2",
+    "step3", "friction_use", "torque_use", "q_err", "landing_gap", "cone_excess", "mu_needed",
     "knot_cone_excess", "drift", "guess", "mesh", "wall_time",
 )  # fmt: skip
 DIRECTIONS = {"forward": 1.0, "backward": -1.0}
 
 
-def limits_for(scenario, impacts: bool = True, margin: float = 0.15) -> BasinLimits:
-    """The scenario's friction, torque limit, fall criteria and COM height, and the terminal
+def limits_for(scenario, impacts: bool = True, margin: float = ENERGY_TOL) -> BasinLimits:
+    """The scenario's friction, torque limit, fall criteria, LIP geometry and the terminal
     energy bound: the planner's energy target (max(E_des, e_floor),
-    :func:`.measures.energy_target`) + ``margin`` [J/kg] (the walking target's tolerance)."""
-    from lipwalk_drake.analysis.measures import energy_target
+    :func:`.measures.energy_target`) + ``margin`` [J/kg] (default the walking target's
+    tolerance, :data:`.measures.ENERGY_TOL`).
 
+    z0 [m] and the step trigger X [m] are the planner's (:func:`.measures.lip_geometry`). The
+    terminal set is a LIP of the whole-body COM (its E_L from the COM and the angular momentum
+    about the foot), so a planner whose LIP point is the hip (the paper's) lends it only X: its
+    z0 is the hip height, and the COM's height is then ``planner.com_height`` (the COM over the
+    stance foot at Table 2)."""
+    geo = lip_geometry(scenario)
     return BasinLimits(
         mu=float(scenario.contact.mu),
         torque_limit=float(scenario.controller.torque_limit),
         max_pitch=float(scenario.fall.max_pitch),
         min_hip_height=float(scenario.fall.min_hip_height),
-        z0=float(scenario.planner.com_height),
+        z0=geo.z0 if geo.point == "com" else float(scenario.planner.com_height),
+        x_trigger=geo.X,
+        trigger_point=geo.point,
         e_max=energy_target(scenario) + margin,
         impacts=impacts,
     )
@@ -109,25 +126,18 @@ def pushed_step(arrays: dict, after: float) -> tuple[float, float]:
     return float(td[0]), float(td[1])
 
 
-def lip_bound(arrays: dict, after: float, direction: str, duration: float, scenario):
-    """The LIP bound per phase that ``lipwalk sweep`` draws (its own LIP point, trigger and
-    E_max): phases (100,) and magnitudes [N] (NaN without a bound)."""
-    from lipwalk_drake import lip
-    from lipwalk_drake.analysis.measures import lip_geometry, lip_series
+def lip_bound(
+    arrays: dict, after: float, direction: str, duration: float, scenario
+) -> tuple[np.ndarray, np.ndarray]:
+    """The LIP bound per phase that ``lipwalk sweep`` draws, from the same LIP reference
+    (:func:`.measures.lip_reference`: the planner's LIP point, trigger and E_max): phases (100,)
+    [-] and magnitudes [N] of a push lasting ``duration`` [s] (NaN without a bound)."""
+    from lipwalk_drake.analysis.measures import lip_reference
     from lipwalk_drake.analysis.sweep import bound_magnitude
 
     t0, t1 = pushed_step(arrays, after)
-    lip_point, X, z0 = lip_geometry(scenario)
-    x, xd = lip_series(arrays, lip_point)
-    ph = np.linspace(0.0, 1.0, 101)[:-1]
-    idx = np.clip(np.searchsorted(arrays["t"], t0 + ph * (t1 - t0) - 1e-9), 0, len(x) - 1)
-    ref = {
-        "phases": ph,
-        "x": x[idx],
-        "xdot": xd[idx],
-        "e": [lip.orbit_energy(a, b, z0) for a, b in zip(x[idx], xd[idx])],
-    }
-    return bound_magnitude(ref, direction, duration, lip.e_max(X, scenario.planner.t_min, z0), z0)
+    ref = lip_reference(arrays, t0, t1, scenario)
+    return bound_magnitude(ref, direction, duration, ref["e_max"], ref["z0"])
 
 
 def _row(sc, lim, duration, direction, phase, onset, kind, rec) -> dict:
@@ -140,7 +150,7 @@ def _row(sc, lim, duration, direction, phase, onset, kind, rec) -> dict:
     return {
         "scenario": sc.name,
         "e_des": float(sc.planner.e_des),
-        "e_target": lim.e_max - 0.15,
+        "e_target": energy_target(sc),
         "mu": lim.mu,
         "duration": duration,
         "impacts": int(lim.impacts),
@@ -149,6 +159,7 @@ def _row(sc, lim, duration, direction, phase, onset, kind, rec) -> dict:
         "onset": onset,
         "kind": kind,
         "magnitude": rec.push,
+        "at_cap": bool(kind == "max" and rec.at_cap),
         "status": rec.status,
         "e_end": rec.e_end,
         "t_post": d[1],
@@ -179,17 +190,19 @@ def _ref_path(out: Path, sc, after: float) -> Path:
     return out / f"ref_{sc.name}_{h}.npz"
 
 
-def _fmt(v) -> str:
-    return f"{v:.6g}" if isinstance(v, float) else str(v)
-
-
 def _key(r: dict) -> tuple:
     """A phase column: scenario, landing model, direction, phase, and the settings its rows
-    depend on (E_des, mu, push duration, as written; rows of older CSVs without them match
-    nothing and are solved again)."""
+    depend on (E_des, mu, push duration), numbers as canonical text whether ``r`` holds them
+    as numbers or as read from the CSV (rows of older CSVs without the settings match nothing
+    and are solved again)."""
+
+    def setting(c: str) -> str | None:
+        v = r.get(c)
+        return None if v in (None, "") or math.isnan(float(v)) else fmt(float(v))
+
     return (
-        r["scenario"], int(r["impacts"]), r["direction"], round(float(r["phase"]), 9),
-        r.get("e_des"), r.get("mu"), r.get("duration"),
+        str(r["scenario"]), int(float(r["impacts"])), str(r["direction"]),
+        fmt(round(float(r["phase"]), 9)), setting("e_des"), setting("mu"), setting("duration"),
     )  # fmt: skip
 
 
@@ -209,12 +222,14 @@ def run_map(
 ) -> list[dict]:
     """The map (module docstring), resumed: a column (scenario, landing model, direction,
     phase) already in ``out/basin.csv`` with every magnitude recovered (and its max row when
-    ``bound``) is kept, the others are solved again. Columns are appended to the CSV as they
-    finish; at the end it is rewritten without the superseded rows. Returns this call's rows."""
+    ``bound``) is kept, the others are solved again. Rows are appended to the CSV as they
+    finish; at the end it is rewritten without the superseded rows (:mod:`.table`: rewrites are
+    atomic, a row cut short by a kill is left out when read, so a kill loses at most the column
+    being solved). Returns this call's rows, numbers as floats (:func:`read_rows`)."""
     disc = disc or Discretization()
     out.mkdir(parents=True, exist_ok=True)
     path = out / "basin.csv"
-    old = read_rows(path) if path.is_file() else []
+    old = read_table(path)  # rows as written (a row cut short by a kill is left out)
     kept: dict[tuple, list[dict]] = {}
     for r in old:
         kept.setdefault(_key(r), []).append(r)
@@ -226,75 +241,64 @@ def run_map(
         }
         return need <= ok and (not bound or any(r["kind"] == "max" for r in rs))
 
-    rows: list[dict] = []
-    _write(path, old)  # the header of this version (an older CSV may lack columns)
-    with path.open("a", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=COLUMNS)
-        for sc in scenarios:
-            lim = limits_for(sc, impacts)
-            arrays = reference_arrays(sc, after, _ref_path(out, sc, after))
-            t0, t1 = pushed_step(arrays, after)
-            settings = (_fmt(float(sc.planner.e_des)), _fmt(float(lim.mu)), _fmt(float(duration)))
-            for direction in directions:
-                sign = DIRECTIONS[direction]
-                before: dict[float, object] = {}  # the previous phase's motions, by magnitude
-                for phase in phases:
-                    k = (sc.name, int(impacts), direction, round(float(phase), 9), *settings)
-                    if complete(kept.get(k, [])):
-                        rows += kept[k]
-                        before = {}
-                        continue
-                    kept.pop(k, None)
-                    onset = t0 + float(phase) * (t1 - t0)
-                    pre = prepush_state(arrays, onset)
-                    recs = _column(pre, arrays, sorted(need), sign, duration, lim, disc, before,
-                                   solvers)  # fmt: skip
-                    best = None
-                    for mag, rec in recs.items():
-                        rows.append(_row(sc, lim, duration, direction, phase, pre.t, "grid", rec))
-                        w.writerow({c: _fmt(v) for c, v in rows[-1].items()})
-                        best = rec if rec.recovered else best
-                        if progress:
-                            print(
-                                f"{sc.name} {direction} phase {phase:g} {mag:g} N: {rec.status}"
-                                f" ({rec.wall_time:.1f} s)",
-                                file=sys.stderr,
-                            )
-                    fh.flush()
-                    before = {m: r.motion for m, r in recs.items() if r.recovered}
-                    if bound and best is not None:
-                        rec = _bound(pre, sign, duration, lim, disc, best, arrays, solvers)
-                        rows.append(_row(sc, lim, duration, direction, phase, pre.t, "max", rec))
-                        w.writerow({c: _fmt(v) for c, v in rows[-1].items()})
-                        fh.flush()
-                        if progress:
-                            print(
-                                f"  max {rec.push:.0f} N ({rec.wall_time:.1f} s)", file=sys.stderr
-                            )
+    rows: list[dict] = []  # this call's rows: kept as read, new ones as solved
+    write_csv(path, old, COLUMNS)  # the header of this version (an older CSV may lack columns)
+    for sc in scenarios:
+        lim = limits_for(sc, impacts)
+        arrays = reference_arrays(sc, after, _ref_path(out, sc, after))
+        t0, t1 = pushed_step(arrays, after)
+        settings = {"e_des": float(sc.planner.e_des), "mu": lim.mu, "duration": duration}
+        for direction in directions:
+            sign = DIRECTIONS[direction]
+            before: dict[float, object] = {}  # the previous phase's motions, by magnitude
+            for phase in phases:
+                k = _key({"scenario": sc.name, "impacts": int(impacts), "direction": direction,
+                          "phase": phase, **settings})  # fmt: skip
+                if complete(kept.get(k, [])):
+                    rows += kept[k]
+                    before = {}
+                    continue
+                kept.pop(k, None)
+                onset = t0 + float(phase) * (t1 - t0)
+                pre = prepush_state(arrays, onset)
+                recs = _column(pre, arrays, sorted(need), sign, duration, lim, disc, before,
+                               solvers, energy_target(sc))  # fmt: skip
+                best = None
+                for mag, rec in recs.items():
+                    rows.append(_row(sc, lim, duration, direction, phase, pre.t, "grid", rec))
+                    append_csv(path, rows[-1], COLUMNS)
+                    best = rec if rec.recovered else best
+                    if progress:
+                        print(
+                            f"{sc.name} {direction} phase {phase:g} {mag:g} N: {rec.status}"
+                            f" ({rec.wall_time:.1f} s)",
+                            file=sys.stderr,
+                        )
+                before = {m: r.motion for m, r in recs.items() if r.recovered}
+                if bound and best is not None:
+                    rec = _bound(pre, sign, duration, lim, disc, best, arrays, solvers)
+                    rows.append(_row(sc, lim, duration, direction, phase, pre.t, "max", rec))
+                    append_csv(path, rows[-1], COLUMNS)
+                    if progress:
+                        print(f"  max {rec.push:.0f} N ({rec.wall_time:.1f} s)", file=sys.stderr)
     done = {_key(r) for r in rows}
-    _write(path, [r for rs in kept.values() for r in rs if _key(r) not in done] + rows)
-    return rows
+    write_csv(path, [r for rs in kept.values() for r in rs if _key(r) not in done] + rows, COLUMNS)
+    return [_numbers(r) for r in read_table(path) if _key(r) in done]
 
 
-def _write(path: Path, rows: Sequence[dict]) -> None:
-    with path.open("w", newline="") as fh:
-        w = csv.DictWriter(fh, fieldnames=COLUMNS)
-        w.writeheader()
-        for r in rows:
-            w.writerow({c: _fmt(r.get(c, "")) for c in COLUMNS})
-
-
-def _column(pre, arrays, mags, sign, duration, lim, disc, before: dict, solvers) -> dict:
+def _column(pre, arrays, mags, sign, duration, lim, disc, before: dict, solvers,
+            e_target: float) -> dict:  # fmt: skip
     """One phase: the magnitudes in increasing order, each tried from the motion that recovered
     the previous one, the same magnitude's motion at the previous phase (``before``), the LIP
     plan and the unpushed motion, with each of ``solvers`` in turn; then each cell not recovered
     once more from the motion of the nearest larger magnitude recovered (an NLP solver misses
-    feasible points: another start and another solver lower the false "not found")."""
+    feasible points: another start and another solver lower the false "not found"). The LIP
+    plans aim at the planner's energy ``e_target`` [J/kg]."""
     recs: dict = {}
     warm: list = []
     for mag in mags:
         extra = [("previous phase", before[mag])] if mag in before else []
-        g = default_guesses(pre, arrays, mag, sign, duration, lim, lim.e_max - 0.15, warm + extra)
+        g = default_guesses(pre, arrays, mag, sign, duration, lim, e_target, warm + extra)
         recs[mag] = solve_recovery(pre, mag, sign, duration, lim, disc, g, solvers)
         if recs[mag].recovered:
             warm = [("smaller push", recs[mag].motion)]
@@ -317,13 +321,15 @@ def _bound(pre, sign, duration, lim, disc, best, arrays, solvers):
     """The largest magnitude found: maximized on the coarse mesh from the best recovered motion,
     then confirmed on the refined mesh (:func:`solve_recovery`); when the confirmation fails,
     bisected between the best recovered magnitude and that maximum (3 solves, each from the
-    last recovered motion and the maximizing one)."""
+    last recovered motion and the maximizing one). ``at_cap`` when the magnitude returned is at
+    the search's cap (:data:`.basin.PUSH_MAX`, within :data:`.basin.CAP_TOL`): the edge is at
+    least that."""
     t = time.perf_counter()
     m = max_push(pre, sign, duration, lim, disc, [("best", best.motion)], best.push,
                  iterations=400, refine=0)  # fmt: skip
     hi = m.push if m.motion is not None else best.push
     lo = best
-    if hi > best.push + 1.0:
+    if hi > best.push + CAP_TOL:
         g = [("max", m.motion), ("best", best.motion)]
         rec = solve_recovery(pre, hi, sign, duration, lim, disc, g, solvers, refine=1)
         if rec.recovered:
@@ -335,78 +341,108 @@ def _bound(pre, sign, duration, lim, disc, best, arrays, solvers):
                 rec = solve_recovery(pre, mid, sign, duration, lim, disc, g, solvers)
                 lo, hi = (rec, hi) if rec.recovered else (lo, mid)
     lo.wall_time = time.perf_counter() - t
+    lo.at_cap = bool(lo.push >= PUSH_MAX - CAP_TOL)
     return lo
 
 
-def plot_map(rows: Sequence[dict], out: Path, scenarios: Sequence, after: float,
-             duration: float) -> list[Path]:  # fmt: skip
-    """One PNG per scenario: a panel per direction, cells marked recovered (green circle),
-    inaccurate (orange square) or not found (red cross), the physical bound (largest recovered
-    magnitude per phase, black) and the sweep's LIP bound (dashed)."""
+def plot_map(
+    rows: Sequence[dict],
+    out: Path,
+    scenarios: Sequence,
+    after: float,
+    duration: float,
+    impacts: bool = True,
+) -> list[Path]:
+    """One PNG per scenario for one landing model (``impacts``: the rows solved with rigid
+    impacts, ``basin_<scenario>.png``; else the soft-landing rows, ``basin_<scenario>_soft.png``;
+    the title names it): a panel per direction with the scenario's rows of this push
+    ``duration`` [s], mu and E_des (:func:`.sweep.physical.panel_rows`), cells marked recovered
+    (green circle), inaccurate (orange square) or not found (red cross), the physical bound
+    (:func:`.sweep.physical.physical_bound`: largest recovered magnitude per phase, black; a
+    magnitude at the search's cap marked as a lower bound, ">= 600 N") and the sweep's LIP
+    bound (dashed; from the reference walk of ``after`` [s])."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
+    from lipwalk_drake.analysis.sweep.physical import (
+        LANDINGS,
+        capped_points,
+        panel_rows,
+        physical_bound,
+    )
+    from lipwalk_drake.analysis.sweep.plots import mark_capped
+
     style = {"recovered": ("o", "#1a9850"), "inaccurate": ("s", "#fdae61"),
              "not_found": ("x", "#d62728")}  # fmt: skip
+    landing = LANDINGS[bool(impacts)]
     written = []
     for sc in scenarios:
-        sr = [r for r in rows if r["scenario"] == sc.name]
-        dirs = list(dict.fromkeys(r["direction"] for r in sr))
+        panel = (duration, float(sc.contact.mu), float(sc.planner.e_des), impacts)
+        dirs = [d for d in dict.fromkeys(r["direction"] for r in rows if r["scenario"] == sc.name)
+                if panel_rows(rows, sc.name, d, *panel)]  # fmt: skip
         if not dirs:
             continue
         fig, axs = plt.subplots(1, len(dirs), figsize=(5.2 * len(dirs), 4.6), squeeze=False)
-        arrays = reference_arrays(sc, after, _ref_path(out, sc, after))
+        try:
+            arrays = reference_arrays(sc, after, _ref_path(out, sc, after))
+        except Exception as err:  # noqa: BLE001 - the sweep's bound is only for comparison
+            arrays = None
+            print(f"lipwalk basin: no LIP bound drawn ({err})", file=sys.stderr)
         for ax, direction in zip(axs[0], dirs):
-            dr = [r for r in sr if r["direction"] == direction]
+            dr = panel_rows(rows, sc.name, direction, *panel)
             for status, (mk, col) in style.items():
-                pts = [(r["phase"], r["magnitude"]) for r in dr
+                pts = [(float(r["phase"]), float(r["magnitude"])) for r in dr
                        if r["kind"] == "grid" and r["status"] == status]  # fmt: skip
                 if pts:
                     ax.scatter(*zip(*pts), marker=mk, c=col, label=status, zorder=3)
-            edge = {}
-            for r in dr:
-                if r["status"] == "recovered":
-                    edge[r["phase"]] = max(edge.get(r["phase"], 0.0), r["magnitude"])
-            if edge:
-                ph = sorted(edge)
-                ax.plot(ph, [edge[p] for p in ph], "k*-", lw=1.5, label="physical bound (found)")
-            try:
-                ph, fb = lip_bound(arrays, after, direction, duration, sc)
-                ax.plot(ph, np.maximum(fb, 0.0), "k--", lw=1.0, label="LIP bound (sweep)")
-            except Exception as err:  # noqa: BLE001 - the sweep's bound is only for comparison
-                print(f"lipwalk basin: no LIP bound drawn ({err})", file=sys.stderr)
+            ph, fb = physical_bound(rows, sc.name, direction, *panel)
+            if not np.isnan(fb).all():
+                ax.plot(ph, fb, "k*-", lw=1.5, label="physical bound (found)")
+                mark_capped(ax, capped_points(rows, sc.name, direction, *panel), "k")
+            if arrays is not None:
+                try:
+                    ph, fb = lip_bound(arrays, after, direction, duration, sc)
+                    ax.plot(ph, np.maximum(fb, 0.0), "k--", lw=1.0, label="LIP bound (sweep)")
+                except Exception as err:  # noqa: BLE001 - only for comparison
+                    print(f"lipwalk basin: no LIP bound drawn ({err})", file=sys.stderr)
             ax.set_xlabel("push onset, phase of the step [-]")
             ax.set_ylabel(f"push magnitude [N] ({duration:g} s)")
-            kind = "rigid impacts" if any(r["impacts"] == 1 for r in dr) else "soft landings"
-            ax.set_title(f"{sc.name}, {direction} ({kind})", fontsize=10)
+            ax.set_title(f"{sc.name}, {direction} ({landing})", fontsize=10)
         legend = {}
         for ax in axs[0]:
             legend.update(zip(*reversed(ax.get_legend_handles_labels())))
         fig.legend(legend.values(), legend.keys(), loc="lower center", ncol=5, fontsize=8)
         fig.suptitle(
-            "physical push basin: a recovery within torque and friction limits found\n"
-            "(the bound: largest magnitude found, a lower bound)",
+            f"physical push basin ({landing}): a recovery within torque and friction limits "
+            "found\n(the bound: largest magnitude found, a lower bound)",
             fontsize=10,
         )
         fig.tight_layout(rect=(0, 0.07, 1, 1))
-        p = out / f"basin_{sc.name}.png"
+        p = out / (f"basin_{sc.name}.png" if impacts else f"basin_{sc.name}_soft.png")
         fig.savefig(p, dpi=110)
         plt.close(fig)
         written.append(p)
     return written
 
 
+#: Text columns of a basin CSV (the others are numbers).
+TEXT_COLUMNS = ("scenario", "direction", "kind", "status", "guess", "mesh")
+
+
+def _numbers(r: dict) -> dict:
+    """A row read from the CSV with its number columns as floats (empty: NaN)."""
+    return {
+        k: v if k in TEXT_COLUMNS else (float(v) if v not in ("", "None") else math.nan)
+        for k, v in r.items()
+    }
+
+
 def read_rows(path: Path) -> list[dict]:
-    """The rows of a ``basin.csv``, numbers as floats."""
-    with Path(path).open(newline="") as fh:
-        rows = list(csv.DictReader(fh))
-    for r in rows:
-        for k, v in r.items():
-            if k not in ("scenario", "direction", "kind", "status", "guess", "mesh"):
-                r[k] = float(v) if v not in ("", "None") else math.nan
-    return rows
+    """The rows of a ``basin.csv`` (:func:`.table.read_table`: a row cut short by a kill is
+    left out), numbers as floats."""
+    return [_numbers(r) for r in read_table(Path(path))]
 
 
 def _floats(text: str) -> list[float]:
@@ -461,6 +497,6 @@ def main(args: argparse.Namespace) -> int:
     n = sum(1 for r in rows if r["kind"] == "grid" and r["status"] == "recovered")
     print(f"{args.out / 'basin.csv'}: {len(rows)} rows, {n} grid cells recovered")
     rows = read_rows(args.out / "basin.csv")
-    for p in plot_map(rows, args.out, scenarios, args.after, args.duration):
+    for p in plot_map(rows, args.out, scenarios, args.after, args.duration, not args.soft):
         print(f"  map: {p}")
     return 0

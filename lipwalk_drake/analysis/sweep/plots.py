@@ -21,9 +21,9 @@ from matplotlib.figure import Figure
 
 from lipwalk_drake import lip, model
 from lipwalk_drake.analysis.sweep.grid import direction_angle
-from lipwalk_drake.analysis.sweep.physical import physical_bound
+from lipwalk_drake.analysis.sweep.physical import LANDINGS, capped_points, physical_bound
 
-__all__ = ["bound_magnitude", "plot_sweep", "sweep_figures"]
+__all__ = ["bound_magnitude", "mark_capped", "plot_sweep", "sweep_figures"]
 
 
 def bound_magnitude(
@@ -60,13 +60,30 @@ def _edges(values: np.ndarray) -> np.ndarray:
     return np.concatenate(([v[0] - (mid[0] - v[0])], mid, [v[-1] + (v[-1] - mid[-1])]))
 
 
+def mark_capped(ax, points: Sequence[tuple[float, float]], color: str) -> None:
+    """Mark the physical bound's points at the search's cap ((phase, magnitude [N]),
+    :func:`.physical.capped_points`) as lower bounds: an open triangle and ">= F N"."""
+    if not points:
+        return
+    ph, mag = zip(*points)
+    ax.scatter(ph, mag, marker="^", s=70, facecolors="none", edgecolors=color, zorder=4,
+               label="at the search's cap (a lower bound)")  # fmt: skip
+    for p, m in points:
+        ax.annotate(f"\u2265 {m:.0f} N", (p, m), textcoords="offset points", xytext=(0, 7),
+                    ha="center", fontsize=8, color=color)  # fmt: skip
+
+
 def sweep_figures(
-    rows: Sequence[dict], refs: dict, basin: Sequence[dict] | None = None
+    rows: Sequence[dict],
+    refs: dict,
+    basin: Sequence[dict] | None = None,
+    basin_impacts: bool = True,
 ) -> dict[str, Figure]:
     """One heat map per E_des (its text as in the CSV): magnitude x phase per (direction,
     duration, mu), the LIP bound drawn over it and, given the rows of a ``lipwalk basin`` CSV
-    (``basin``), the physical bound. Colour: steps until the energy is back (fell: red, no
-    recovery: grey)."""
+    (``basin``), the physical bound of its rows with rigid impacts (soft landings when not
+    ``basin_impacts``), named in the legend. Colour: steps until the energy is back (fell: red,
+    no recovery: grey)."""
     from matplotlib.colors import ListedColormap
 
     figures: dict[str, Figure] = {}
@@ -135,9 +152,11 @@ def sweep_figures(
                 ax.plot(ph, fb, "k--", lw=1.5, label="LIP bound")
             if basin:
                 key = (pr[0]["scenario"], direction, duration, mu, e_des)
-                ph, fb = physical_bound(basin, *key)
+                ph, fb = physical_bound(basin, *key, impacts=basin_impacts)
                 if len(ph):
-                    ax.plot(ph, fb, "b*-", lw=1.5, label="physical bound (found)")
+                    label = f"physical bound (found, {LANDINGS[bool(basin_impacts)]})"
+                    ax.plot(ph, fb, "b*-", lw=1.5, label=label)
+                    mark_capped(ax, capped_points(basin, *key, basin_impacts), "b")
                     if not np.isnan(fb).all():
                         top = max(top, 1.05 * float(np.nanmax(fb)))
             if ax.get_legend_handles_labels()[0]:
@@ -163,11 +182,12 @@ def plot_sweep(
     refs: dict,
     out_prefix: str | Path,
     basin: Sequence[dict] | None = None,
+    basin_impacts: bool = True,
 ) -> list[Path]:
     """Write :func:`sweep_figures` as ``<out_prefix>_edes<E>.png``; returns the files."""
     out_prefix = Path(out_prefix)
     written: list[Path] = []
-    for e_des, fig in sweep_figures(rows, refs, basin).items():
+    for e_des, fig in sweep_figures(rows, refs, basin, basin_impacts).items():
         path = out_prefix.with_name(f"{out_prefix.name}_edes{float(e_des):g}.png")
         fig.savefig(path, dpi=110)
         written.append(path)
