@@ -108,8 +108,8 @@ def add_subparser(subparsers) -> argparse.ArgumentParser:
     p.add_argument(
         "--soft-landings",
         action="store_true",
-        help="take the physical bound from the basin's soft-landing rows (lipwalk basin --soft) "
-        "(default: off, its rows with rigid impacts)",
+        help="take the physical bound from the basin's soft-landing rows (lipwalk basin --soft; "
+        "without it, its rows with rigid impacts)",
     )
     p.add_argument(
         "--no-plot",
