@@ -41,8 +41,6 @@ of eq (30) is not enforced, and the task targets use the LIP's x_ddot = g x / y0
 
 from __future__ import annotations
 
-import math
-
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
@@ -58,40 +56,9 @@ _SIGNS = np.array([1.0, -1.0, 1.0, -1.0, 1.0])
 _ACTUATOR_ORDER = tuple(PAPER_TO_ACTUATOR.tolist())
 
 
-try:  # numpy's private LAPACK ufuncs (what np.linalg.solve / det call), if this numpy has them
-    from numpy.linalg import _umath_linalg
-
-    _umath_linalg.solve(np.eye(2), np.ones((2, 1)), signature="dd->d")
-    _umath_linalg.det(np.eye(2)[None], signature="d->d")
-except Exception:  # another numpy: np.linalg's public functions (the same kernels and results)
-    _umath_linalg = None
-
-
-def _det(a: np.ndarray) -> np.ndarray:
-    """np.linalg.det of a float (..., n, n) stack."""
-    # numpy's own det kernel (LAPACK getrf), called without np.linalg.det's argument checks.
-    return _umath_linalg.det(a, signature="d->d")
-
-
-def _solve(A: np.ndarray, B: np.ndarray) -> np.ndarray:
-    """np.linalg.solve(A, B) for float (n, n) A and (n, k) B, without its per-call overhead.
-
-    The same LAPACK gesv kernel; a singular A (non-finite result) is handed to
-    np.linalg.solve itself, so it raises LinAlgError as before.
-    """
-    x = _umath_linalg.solve(A, B, signature="dd->d")
-    if not math.isfinite(sum(x.ravel().tolist())):
-        return np.linalg.solve(A, B)
-    return x
-
-
-if _umath_linalg is None:
-    _det, _solve = np.linalg.det, np.linalg.solve  # noqa: F811
-
-
 def null_vector(J: np.ndarray) -> np.ndarray:
     """Null vector of a rank-4 (4, 5) matrix by cofactors (generalized cross product)."""
-    return _SIGNS * _det(J.take(_MINORS, axis=1).transpose(1, 0, 2))
+    return _SIGNS * np.linalg.det(J.take(_MINORS, axis=1).transpose(1, 0, 2))
 
 
 def _beta_limit(g0, g1) -> float:
@@ -355,7 +322,7 @@ class TaskSpaceController(LeafSystem):
         """
         multi = isinstance(rb, np.ndarray) and rb.ndim > 1  # rb: the QP's unit directions
         A = J @ J.T
-        sol = _solve(A, np.column_stack((ra, rb)) if multi else np.array((ra, rb)).T)
+        sol = np.linalg.solve(A, np.column_stack((ra, rb)) if multi else np.array((ra, rb)).T)
         qa = J.T @ sol[:, 0]
         qb = J.T @ sol[:, 1:] if multi else J.T @ sol[:, 1]
         h = t.Cv + t.G
