@@ -3,7 +3,9 @@
     python benchmarks/controller_cost.py [--blocks 9] [--calls 500] [--repeats 3]
 
 Per tick: the controller alone in a context of its own, its inputs fixed to their values at
-t = 3 s of paper_edes05 (as :mod:`benchmarks.system_costs`); one call = re-fixing one input
+t = 3 s of paper_edes05 (as :mod:`benchmarks.system_costs`; a tick in a weight transfer, where
+the controller checks the transfer's feasibility too), and the mean over ``--spread`` ticks
+evenly spread over the next 0.36 s (one step); one call = re-fixing one input
 (which invalidates its caches) and evaluating ``actuation`` (what the loop reads), and, in the
 second figure, ``diagnostics`` as well; the re-fix alone is subtracted. Thread CPU time, median
 over ``blocks`` blocks of ``calls`` calls. Closed loop: ``simulate.run`` of paper_edes05 for 8 s
@@ -34,13 +36,21 @@ def _block(fn, n: int) -> float:
     return (time.thread_time() - t0) / n * 1e6
 
 
-def controller_costs(blocks: int, calls: int) -> dict[str, float]:
-    """Median us per call: re-fix + actuation, re-fix + actuation + diagnostics, minus re-fix."""
+def controller_costs(blocks: int, calls: int, times: list[float]) -> list[dict[str, float]]:
+    """For each time of ``times`` [s] (increasing) of paper_edes05: median us per call of
+    re-fix + actuation and of re-fix + actuation + diagnostics, minus re-fix."""
     built = build_diagram(load_scenario("paper_edes05", ["output.meshcat=false"]))
     sim = make_simulator(built)
-    sim.AdvanceTo(3.0)
     ctrl = built.systems["task_space_controller"]
-    ctx, values = _fixed_context(ctrl, sim.get_context())
+    out = []
+    for t in times:
+        sim.AdvanceTo(t)
+        out.append(_costs(ctrl, sim.get_context(), blocks, calls))
+    return out
+
+
+def _costs(ctrl, root, blocks: int, calls: int) -> dict[str, float]:
+    ctx, values = _fixed_context(ctrl, root)
     port = ctrl.GetInputPort("plant_state")
     value = values[port.get_index()]
     act, diag = ctrl.GetOutputPort("actuation"), ctrl.GetOutputPort("diagnostics")
@@ -79,10 +89,17 @@ def main() -> int:
     p.add_argument("--blocks", type=int, default=9)
     p.add_argument("--calls", type=int, default=500)
     p.add_argument("--repeats", type=int, default=3)
+    p.add_argument("--spread", type=int, default=12, help="ticks over one step (0: none)")
     p.add_argument("--no-closed-loop", action="store_true")
     args = p.parse_args()
-    for name, us in controller_costs(args.blocks, args.calls).items():
-        print(f"controller per call, {name:<24} {us:8.1f} us (median of {args.blocks} blocks)")
+    times = [3.0] + [3.0 + 0.36 * (k + 0.5) / args.spread for k in range(args.spread)]
+    costs = controller_costs(args.blocks, args.calls, times)
+    for name, us in costs[0].items():
+        print(f"controller per call at 3 s, {name:<24} {us:8.1f} us (median of {args.blocks})")
+    if args.spread:
+        for name in costs[0]:
+            mean = statistics.fmean(c[name] for c in costs[1:])
+            print(f"controller per call, mean of {args.spread} ticks, {name:<24} {mean:8.1f} us")
     if not args.no_closed_loop:
         walls = closed_loop_wall(args.repeats)
         print(

@@ -37,14 +37,21 @@ of eq (30) is not enforced, and the task targets use the LIP's x_ddot = g x / y0
   weight transfer once the trailing foot has left the ground;
 * the landing guard of the swing source enters J_y like the phase: y_sw - y_guard(x_sw(q));
 * torques saturate at +-torque_limit in both modes.
+
+As a Drake system: the control law is computed once per context into the cache entry
+``control_law`` (prerequisites: the four input ports, the time and the discrete state it reads),
+whose value (:class:`ControlLawValue`) holds the torques and the diagnostics; the ``actuation``
+and ``diagnostics`` outputs both read it. The only state is Drake state (the two-sample force
+history, updated by a periodic event); nothing in the system object changes after __init__.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, Context, LeafSystem
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
 from lipwalk_drake import model
 from lipwalk_drake.dynamics import PAPER_TO_ACTUATOR, UNACTUATED, PinnedStanceDynamics, PinnedTerms
@@ -104,6 +111,40 @@ def _nearest_feasible(A: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray
     return None
 
 
+class ControlLawValue:
+    """The value of the controller's ``control_law`` cache entry in one context.
+
+    Attributes:
+        tau: (4,) joint torques [N m], plant actuation order (right_hip, right_knee, left_hip,
+            left_knee), saturated at +-torque_limit (the ``actuation`` output).
+        diagnostics: (4,) [flag, predicted stance-foot Fx, Fz [N] (world), unactuated residual
+            (M qdd + C qdot + G)_5 [N m]] (the ``diagnostics`` output); flag: the swing scale
+            beta in [0, 1] ("beta" feasibility; 1 in the weight transfer and in mode "paper"),
+            1 or 0 (the command feasible / replaced by the QP, feasibility "qp"), -1 when the
+            transfer or beta = 0 QP replaced the command.
+        dyn, terms: this context's scratch for the calculation (a pinned-stance dynamics object
+            with its own plant context, and its terms): overwritten by each calculation before
+            being read, never carried from one calculation to the next.
+    A clone of the context (``copy.deepcopy`` of this value) copies the result and gets
+    scratch of its own.
+    """
+
+    __slots__ = ("tau", "diagnostics", "dyn", "terms", "_plant")
+
+    def __init__(self, plant: MultibodyPlant) -> None:
+        self._plant = plant
+        self.tau = np.zeros(model.NU)
+        self.diagnostics = np.zeros(4)
+        self.dyn = PinnedStanceDynamics(plant)
+        self.terms = PinnedTerms()
+
+    def __deepcopy__(self, memo: dict) -> ControlLawValue:
+        new = ControlLawValue(self._plant)
+        new.tau[:] = self.tau
+        new.diagnostics[:] = self.diagnostics
+        return new
+
+
 class TaskSpaceController(LeafSystem):
     """Task-space PD controller of eq (36), paper or completed.
 
@@ -119,6 +160,7 @@ class TaskSpaceController(LeafSystem):
             left_hip, left_knee), saturated at +-torque_limit.
         diagnostics (4): [beta (swing scale), predicted Fx_S, predicted Fz_S [N], unactuated
             residual (M qdd + C qdot + G)_5 [N m]].
+    Both outputs read the one ``control_law`` cache entry (:class:`ControlLawValue`).
     """
 
     def __init__(self, plant: MultibodyPlant, gait: Gait, time_step: float = 0.0) -> None:
@@ -126,8 +168,6 @@ class TaskSpaceController(LeafSystem):
         self.set_name("task_space_controller")
         self._g = gait
         self._plant = plant
-        self._dyn = PinnedStanceDynamics(plant)
-        self._terms = PinnedTerms()
         self._kp = np.array(gait.kp)
         self._kd = np.array(gait.kd)
         self._kp_l, self._kd_l = list(gait.kp), list(gait.kd)
@@ -136,16 +176,18 @@ class TaskSpaceController(LeafSystem):
             gait.lip_point == "com" and gait.phase_in_jacobian
         )
         self._world = plant.world_frame()
-        self._diag = np.zeros(4)
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._plan_in = self.DeclareVectorInputPort("planner_state", NSTATE)
         self._tgt_in = self.DeclareVectorInputPort("targets", 22)
         self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
+        # What the control law reads: the inputs, the time (the weight-transfer window) and,
+        # with the normal-force lookahead, the discrete state.
         deps = {
             self._state_in.ticket(),
             self._plan_in.ticket(),
             self._tgt_in.ticket(),
             self._forces_in.ticket(),
+            self.time_ticket(),
         }
         self._fz_rate = gait.fz_lookahead > 0.0 and time_step > 0.0
         if self._fz_rate:
@@ -154,13 +196,34 @@ class TaskSpaceController(LeafSystem):
             self._fxd = self.DeclareDiscreteState(BasicVector(np.full(8, np.nan)))
             self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._store_forces)
             deps.add(self.xd_ticket())
-        self.DeclareVectorOutputPort("actuation", model.NU, self._calc, prerequisites_of_calc=deps)
-        self.DeclareVectorOutputPort("diagnostics", 4, self._calc_diag, prerequisites_of_calc=deps)
+        self._law = self.DeclareCacheEntry(
+            "control_law",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(ControlLawValue(plant)), calc=self._calc_law
+            ),
+            prerequisites_of_calc=deps,
+        )
+        law = {self._law.ticket()}
+        self.DeclareVectorOutputPort(
+            "actuation",
+            model.NU,
+            lambda c, o: o.SetFromVector(self._law.Eval(c).tau),
+            prerequisites_of_calc=law,
+        )
+        self.DeclareVectorOutputPort(
+            "diagnostics",
+            4,
+            lambda c, o: o.SetFromVector(self._law.Eval(c).diagnostics),
+            prerequisites_of_calc=law,
+        )
 
     # -- helpers ----------------------------------------------------------------------------
-    def _com_rows(self, t: PinnedTerms) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """COM position (x, z) [m], its q_e Jacobian (2, 5) and Jdot qdot (2,) at the state."""
-        plant, ctx = self._plant, self._dyn.context
+    def _com_rows(
+        self, dyn: PinnedStanceDynamics, t: PinnedTerms
+    ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """COM position (x, z) [m], its q_e Jacobian (2, 5) and Jdot qdot (2,) at the state of
+        ``dyn``'s last compute (world frame)."""
+        plant, ctx = self._plant, dyn.context
         kV = JacobianWrtVariable.kV
         c = plant.CalcCenterOfMassPositionInWorld(ctx)
         Jc = plant.CalcJacobianCenterOfMassTranslationalVelocity(ctx, kV, self._world, self._world)[
@@ -171,7 +234,11 @@ class TaskSpaceController(LeafSystem):
         ]
         return c[0::2], Jc @ t.T, Jc @ t.Tdv + bc
 
-    def _torques(self, context: Context) -> list[float]:
+    def _torques(
+        self, context: Context, dyn: PinnedStanceDynamics, terms: PinnedTerms
+    ) -> tuple[list[float], tuple[float, float, float, float]]:
+        """(unsaturated torques (4, paper order) [N m], diagnostics (4)) at ``context``, with
+        ``dyn`` and ``terms`` as scratch."""
         # 4- and 5-vectors are Python lists of floats where only element-wise arithmetic is
         # done (the same IEEE operations in the same order as on numpy arrays, with far fewer
         # numpy calls per tick); matrix products stay numpy.
@@ -181,17 +248,19 @@ class TaskSpaceController(LeafSystem):
         tgt = self._tgt_in.Eval(context)
         q, v = xs[:7], xs[7:]
         stance = int(plan[S["stance"]])
-        t = self._dyn.compute(q, v, stance, self._terms)
+        t = dyn.compute(q, v, stance, terms)
         P, J, Jdv, qd = t.P.tolist(), t.J.copy(), t.Jdv.tolist(), t.qd
         tgt_l = tgt.tolist()
         pd, vd, ad = tgt_l[0:4], tgt_l[4:8], tgt_l[8:12]
         foot_z = q[model.Q_Z] - P[1]
         if self._use_com:
-            c, Jc, bc = self._com_rows(t)
+            c, Jc, bc = self._com_rows(dyn, t)
             if g.height_task == "com":
                 P[1], J[1], Jdv[1] = c[1] - foot_z, Jc[1], bc[1]
         if g.mode == "paper":
-            return self._paper(t, np.array(P), J, np.array(Jdv), qd, tgt[0:4], tgt[4:8], tgt[8:12])
+            return self._paper(
+                dyn, t, np.array(P), J, np.array(Jdv), qd, tgt[0:4], tgt[4:8], tgt[8:12]
+            )
         kp, kd = self._kp_l, self._kd_l
         e = [a - b for a, b in zip(P, pd)]
         if g.phase_in_jacobian:
@@ -235,15 +304,18 @@ class TaskSpaceController(LeafSystem):
             prev = context.get_discrete_state(0).value()[2 * stance + 1]
             if prev == prev:  # not NaN (the first tick)
                 fz_meas = min(fz_meas, fz_meas + (fz_meas - prev) * (g.fz_lookahead / self._dt))
+        sh = None  # the terms of J shared by every family of this J (_shared)
         if in_transfer and g.transfer_qp and forces is not None and forces[3 - 2 * stance] < 1.0:
-            ta, _, la, _ = self._family(t, J, cmd, np.zeros(4))
+            sh = self._shared(t, J)
+            ta, _, la, _ = self._family(t, J, sh, cmd, np.zeros(4))
             if self._infeasible(ta, la, fz_meas):
-                tau = self._qp(t, J, cmd, fz_meas, False)
-                self._diag[0] = -1.0
-                return tau
+                tau, diag = self._qp(t, J, sh, cmd, fz_meas, False)
+                return tau, (-1.0, *diag[1:])
+        if sh is None:
+            sh = self._shared(t, J)
         if g.feasibility == "qp":
-            return self._qp(t, J, cmd, fz_meas, in_transfer)
-        ta, tb, la, lb = self._family(t, J, ra, rb)
+            return self._qp(t, J, sh, cmd, fz_meas, in_transfer)
+        ta, tb, la, lb = self._family(t, J, sh, ra, rb)
         beta = 1.0 if in_transfer else self._beta(ta, tb, la, lb, fz_meas)
         if beta < 1.0 and g.coast_swing and g.phase_in_jacobian:
             # The phase-coupled swing row keeps the foot locked to the LIP point's progress even
@@ -255,7 +327,7 @@ class TaskSpaceController(LeafSystem):
             ra2[2] = -t.Jdv[2]
             rb2 = [0.0] * 4
             rb2[2] = tgt[10] - kp[2] * e[2] - kd[2] * (t.J[2] @ qd - tgt[6])
-            f2 = self._family(t, J2, ra2, rb2)
+            f2 = self._family(t, J2, self._shared(t, J2), ra2, rb2)
             b2 = self._beta(*f2, fz_meas)
             ta, tb, la, lb = f2
             beta = b2
@@ -264,27 +336,26 @@ class TaskSpaceController(LeafSystem):
             # feasible whole task acceleration to the beta = 0 command.
             r0 = [a + 0.0 * b for a, b in zip(ra, rb)]
             if self._infeasible(ta, la, fz_meas):
-                tau = self._qp(t, J, r0, fz_meas, False)
-                self._diag[0] = -1.0
-                return tau
+                tau, diag = self._qp(t, J, sh, r0, fz_meas, False)
+                return tau, (-1.0, *diag[1:])
         tau = [a + beta * b for a, b in zip(ta.tolist(), tb.tolist())]
         lam = [a + beta * b for a, b in zip(la.tolist(), lb.tolist())]
-        self._diag[:] = (beta, lam[0], lam[1], tau[UNACTUATED])
-        return tau[:4]
+        return tau[:4], (beta, lam[0], lam[1], tau[UNACTUATED])
 
     def _infeasible(self, ta, la, fz_meas: float) -> bool:
         g = self._g
-        if g.torque_scaling and np.any(np.abs(ta[:4]) > self._lim):
+        if g.torque_scaling and max(map(abs, ta[:4].tolist())) > self._lim:
             return True
         if g.friction_limit > 0.0:
             fz = min(la[1], fz_meas)
             return abs(la[0]) > g.friction_limit * fz
         return False
 
-    def _qp(self, t: PinnedTerms, J, cmd, fz_meas: float, in_transfer: bool) -> np.ndarray:
-        """Torques of the feasible task acceleration nearest to ``cmd`` (feasibility = "qp")."""
+    def _qp(self, t: PinnedTerms, J, sh, cmd, fz_meas: float, in_transfer: bool) -> tuple:
+        """(torques (4, paper order) [N m], diagnostics (4)) of the feasible task acceleration
+        nearest to ``cmd`` (feasibility = "qp"); diagnostics[0] is 0 if the QP changed it."""
         g = self._g
-        tc, tB, lc, lB = self._family(t, J, cmd, np.eye(4))
+        tc, tB, lc, lB = self._family(t, J, sh, cmd, np.eye(4))
         flag = 1.0
         if not in_transfer:
             rows, rhs = [], []
@@ -311,26 +382,29 @@ class TaskSpaceController(LeafSystem):
                     tc = tc + tB @ d
                     lc = lc + lB @ d
                     flag = 0.0
-        self._diag[:] = (flag, lc[0], lc[1], tc[UNACTUATED])
-        return tc[:4]
+        return tc[:4], (flag, lc[0], lc[1], tc[UNACTUATED])
 
-    def _family(self, t: PinnedTerms, J: np.ndarray, ra, rb):
+    def _shared(self, t: PinnedTerms, J: np.ndarray) -> tuple:
+        """What every :meth:`_family` of task Jacobian ``J`` shares: (J J^T, the null vector n of
+        J (None without ``null_space``), M_5 (row 5 of M), M_5 n, h = C qdot + G)."""
+        M5 = t.M[UNACTUATED]
+        n = null_vector(J) if self._g.null_space else None
+        return J @ J.T, n, M5, (M5 @ n if n is not None else None), t.Cv + t.G
+
+    def _family(self, t: PinnedTerms, J: np.ndarray, sh: tuple, ra, rb):
         """Torques and ground force affine in beta: (tau_a, tau_b, lambda_a, lambda_b).
 
         qdd = J# (ra + beta rb) (+ the null-space term that balances the unactuated row),
-        tau = M qdd + C qdot + G (paper order, 5 rows; the 5th is the residual).
+        tau = M qdd + C qdot + G (paper order, 5 rows; the 5th is the residual). ``sh`` is
+        :meth:`_shared` of ``J``.
         """
         multi = isinstance(rb, np.ndarray) and rb.ndim > 1  # rb: the QP's unit directions
-        A = J @ J.T
+        A, n, M5, m5n, h = sh
         sol = np.linalg.solve(A, np.column_stack((ra, rb)) if multi else np.array((ra, rb)).T)
         qa = J.T @ sol[:, 0]
         qb = J.T @ sol[:, 1:] if multi else J.T @ sol[:, 1]
-        h = t.Cv + t.G
         M = t.M
-        if self._g.null_space:
-            n = null_vector(J)
-            M5 = M[UNACTUATED]
-            m5n = M5 @ n
+        if n is not None:
             qa = qa - ((M5 @ qa + h[UNACTUATED]) / m5n) * n
             if multi:  # several columns (the QP's unit directions)
                 qb = qb - np.multiply.outer(n, M5 @ qb / m5n)
@@ -338,7 +412,7 @@ class TaskSpaceController(LeafSystem):
                 qb = qb - ((M5 @ qb) / m5n) * n
         ta = M @ qa + h
         tb = M @ qb
-        la = self._dyn.ground_force(t, qa)
+        la = PinnedStanceDynamics.ground_force(t, qa)
         lb = t.M_full[0:2] @ (t.T @ qb)
         return ta, tb, la, lb
 
@@ -375,17 +449,20 @@ class TaskSpaceController(LeafSystem):
             )
         return beta
 
-    def _paper(self, t: PinnedTerms, P, J, Jdv, qd, pd, vd, ad) -> np.ndarray:
-        """Eq (36) literally: qdd = J# (Pdd_des - Kp e - Kd edot) + d(J#)/dt Pdot."""
+    def _paper(self, dyn: PinnedStanceDynamics, t: PinnedTerms, P, J, Jdv, qd, pd, vd, ad) -> tuple:
+        """Eq (36) literally: qdd = J# (Pdd_des - Kp e - Kd edot) + d(J#)/dt Pdot.
+
+        Returns (torques (4, paper order) [N m], diagnostics (4)).
+        """
         A = J @ J.T
         Pdot = J @ qd
         e, ed = P - pd, Pdot - vd
         r = ad - self._kp * e - self._kd * ed
         # Jdot by a directional difference of J along qdot (same stance, positions only).
         hstep = 1e-6
-        q = self._plant.GetPositions(self._dyn.context).copy()
+        q = self._plant.GetPositions(dyn.context).copy()
         # T qd is the plant's qdot with the foot pinned (positions' rates equal v here).
-        J1 = self._dyn.compute(q + hstep * (t.T @ qd), np.zeros(7), t.stance, dynamics=False).J
+        J1 = dyn.compute(q + hstep * (t.T @ qd), np.zeros(7), t.stance, dynamics=False).J
         Jd = (J1 - J) / hstep
         Ainv_r = np.linalg.solve(A, r)
         Ainv_P = np.linalg.solve(A, Pdot)
@@ -393,9 +470,8 @@ class TaskSpaceController(LeafSystem):
         dJs_Pdot = Jd.T @ Ainv_P - J.T @ np.linalg.solve(A, (Jd @ J.T + J @ Jd.T) @ Ainv_P)
         qdd = J.T @ Ainv_r + dJs_Pdot
         tau = t.M @ qdd + t.Cv + t.G
-        lam = self._dyn.ground_force(t, qdd)
-        self._diag[:] = (1.0, lam[0], lam[1], tau[UNACTUATED])
-        return tau[:4]
+        lam = dyn.ground_force(t, qdd)
+        return tau[:4], (1.0, lam[0], lam[1], tau[UNACTUATED])
 
     def _store_forces(self, context: Context, discrete) -> None:
         x = context.get_discrete_state(0).value()
@@ -404,11 +480,10 @@ class TaskSpaceController(LeafSystem):
         new[4:8] = self._forces_in.Eval(context)
         discrete.set_value(0, new)
 
-    def _calc(self, context: Context, out: BasicVector) -> None:
-        tau = self._torques(context)
+    def _calc_law(self, context: Context, value: AbstractValue) -> None:
+        """The ``control_law`` cache entry: torques (saturated, actuation order) and diagnostics."""
+        w: ControlLawValue = value.get_mutable_value()
+        tau, diag = self._torques(context, w.dyn, w.terms)
         lim = self._lim
-        out.SetFromVector(np.array([min(max(tau[k], -lim), lim) for k in _ACTUATOR_ORDER]))
-
-    def _calc_diag(self, context: Context, out: BasicVector) -> None:
-        self._torques(context)
-        out.SetFromVector(self._diag)
+        w.tau[:] = [min(max(tau[k], -lim), lim) for k in _ACTUATOR_ORDER]
+        w.diagnostics[:] = diag
