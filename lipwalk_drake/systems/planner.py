@@ -17,13 +17,26 @@ weight transfer (``transfer_hold``) ends once the new stance foot carries
 ``swing.transfer_min_force``; (4) ``swing.retime``: the swing curve's phase deficit delta grows
 while the swing foot lags more than ``retime_lag`` behind the curve, and a touchdown counts on the
 re-timed phase.
+
+As a Drake system: the state is the one discrete vector, changed only by the periodic update
+event; the outputs are functions of it and the inputs. With the COM as LIP point the update and
+``orbit_energy`` read the plant's COM and angular momentum from the cache entry
+``lip_plant_context`` (a plant context at the ``plant_state`` input's q, v; Drake's
+InverseDynamics idiom), so nothing in the system object changes after __init__.
 """
 
 from __future__ import annotations
 
 import numpy as np
+from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import BasicVector, Context, DiscreteValues, LeafSystem
+from pydrake.systems.framework import (
+    BasicVector,
+    Context,
+    DiscreteValues,
+    LeafSystem,
+    ValueProducer,
+)
 
 from lipwalk_drake import lip, model
 from lipwalk_drake.gait import Gait, plan_step
@@ -52,34 +65,46 @@ NSTATE = len(STATE_FIELDS)
 
 
 class LipState:
-    """Computes the LIP point state of the planner with a private plant context."""
+    """The LIP point state of the planner (hip or whole-body COM), read from a plant context.
+
+    Holds only constants (the plant, the gait, the total mass); the plant context at the state
+    is the caller's (the planner's ``lip_plant_context`` cache entry).
+    """
 
     def __init__(self, plant: MultibodyPlant, gait: Gait) -> None:
         self._plant = plant
-        self._ctx = plant.CreateDefaultContext()
         self._gait = gait
-        self._mass = plant.CalcTotalMass(self._ctx)
-        self._p = np.zeros(3)
+        self._mass = plant.CalcTotalMass(plant.CreateDefaultContext())
+
+    def set_state(self, plant_context: Context, q: np.ndarray, v: np.ndarray) -> None:
+        """Put ``plant_context`` at plant positions ``q`` (7) and velocities ``v`` (7)."""
+        self._plant.SetPositions(plant_context, q)
+        self._plant.SetVelocities(plant_context, v)
 
     def __call__(
-        self, q: np.ndarray, v: np.ndarray, foot_x: float, foot_z: float
+        self,
+        plant_context: Context | None,
+        q: np.ndarray,
+        v: np.ndarray,
+        foot_x: float,
+        foot_z: float,
     ) -> tuple[float, float]:
-        """(x, xdot) of the LIP point in S [m, m/s]."""
+        """(x, xdot) of the LIP point in S [m, m/s] about the foot point (foot_x, foot_z) [m,
+        world], the plant at positions ``q`` and velocities ``v``: with the COM, x from its
+        position and xdot = L_y / (m z0), L_y the angular momentum about the foot point, both
+        from ``plant_context`` (at q, v; unused with the hip, may then be None)."""
         g = self._gait
         if g.lip_point == "hip":
             return q[model.Q_X] - foot_x, v[model.Q_X]
-        plant, ctx = self._plant, self._ctx
-        plant.SetPositions(ctx, q)
-        plant.SetVelocities(ctx, v)
-        p = self._p
-        p[0], p[2] = foot_x, foot_z
-        com = plant.CalcCenterOfMassPositionInWorld(ctx)
-        h = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, p).rotational()[1]
+        plant = self._plant
+        com = plant.CalcCenterOfMassPositionInWorld(plant_context)
+        p = np.array([foot_x, 0.0, foot_z])
+        h = plant.CalcSpatialMomentumInWorldAboutPoint(plant_context, p).rotational()[1]
         return com[0] - foot_x, h / (self._mass * g.z0)
 
-    def com_velocity_x(self) -> float:
-        """Whole-body COM horizontal velocity [m/s] at the state of the last call."""
-        return self._plant.CalcCenterOfMassTranslationalVelocityInWorld(self._ctx)[0]
+    def com_velocity_x(self, plant_context: Context) -> float:
+        """Whole-body COM horizontal velocity [m/s] at ``plant_context``'s state (world)."""
+        return self._plant.CalcCenterOfMassTranslationalVelocityInWorld(plant_context)[0]
 
 
 def initial_state(q0: np.ndarray, gait: Gait) -> np.ndarray:
@@ -128,8 +153,18 @@ class LipFootPlacementPlanner(LeafSystem):
         super().__init__()
         self.set_name("lip_planner")
         self._gait = gait
+        self._plant = plant
         self._lip = LipState(plant, gait)
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
+        # A plant context at the plant_state input's q, v (the COM and its momentum).
+        self._plant_ctx = self.DeclareCacheEntry(
+            "lip_plant_context",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
+                calc=self._calc_plant_context,
+            ),
+            prerequisites_of_calc={self._state_in.ticket()},
+        )
         self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
         self._edes_in = self.DeclareVectorInputPort("desired_orbit_energy", 1)
         self._dt = time_step
@@ -181,16 +216,39 @@ class LipFootPlacementPlanner(LeafSystem):
         out.SetAtIndex(0, s[S["L_prev"]])
         out.SetAtIndex(1, s[S["L_des"]])
 
-    def energy(self, q: np.ndarray, v: np.ndarray, s: np.ndarray) -> float:
+    def _calc_plant_context(self, context: Context, value: AbstractValue) -> None:
+        """The ``lip_plant_context`` cache entry: the plant at the plant_state input."""
+        xs = self._state_in.Eval(context)
+        self._lip.set_state(value.get_mutable_value(), xs[:7], xs[7:])
+
+    def _lip_context(self, context: Context) -> Context | None:
+        """The plant context at this context's plant_state (None with the hip as LIP point)."""
+        return self._plant_ctx.Eval(context) if self._gait.lip_point != "hip" else None
+
+    def energy(
+        self, q: np.ndarray, v: np.ndarray, s: np.ndarray, plant_context: Context | None = None
+    ) -> float:
         """Orbit energy (eq 3) of the LIP point about planner state ``s``'s stance foot at
-        plant positions ``q`` and velocities ``v`` [J/kg] (the ``orbit_energy`` output)."""
-        x, xd = self._lip(q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
+        plant positions ``q`` and velocities ``v`` [J/kg] (the ``orbit_energy`` output).
+
+        ``plant_context``: a plant context already at q, v; None: a new one is set up.
+        """
+        if plant_context is None and self._gait.lip_point != "hip":
+            plant_context = self._plant.CreateDefaultContext()
+            self._lip.set_state(plant_context, q, v)
+        x, xd = self._lip(plant_context, q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
         return lip.orbit_energy(x, xd, self._gait.z0, self._gait.g)
 
     def energy_series(self, x: np.ndarray, s: np.ndarray) -> np.ndarray:
         """:meth:`energy` of each row of logged plant states ``x`` (N, 14) and planner states
         ``s`` (N, NSTATE): the same computation as the output port, after the simulation."""
-        return np.array([self.energy(xi[:7], xi[7:], si) for xi, si in zip(x, s)])
+        ctx = self._plant.CreateDefaultContext()
+        out = np.empty(len(x))
+        for k, (xi, si) in enumerate(zip(x, s)):
+            q, v = xi[:7], xi[7:]
+            self._lip.set_state(ctx, q, v)
+            out[k] = self.energy(q, v, si, ctx)
+        return out
 
     def _calc_hip_energy(self, context: Context, out: BasicVector) -> None:
         xs = self._state_in.Eval(context)
@@ -201,7 +259,8 @@ class LipFootPlacementPlanner(LeafSystem):
 
     def _calc_energy(self, context: Context, out: BasicVector) -> None:
         xs = self._state_in.Eval(context)
-        out.SetAtIndex(0, self.energy(xs[:7], xs[7:], context.get_discrete_state(0).value()))
+        s = context.get_discrete_state(0).value()
+        out.SetAtIndex(0, self.energy(xs[:7], xs[7:], s, self._lip_context(context)))
 
     def _update(self, context: Context, discrete: DiscreteValues) -> None:
         g = self._gait
@@ -210,7 +269,8 @@ class LipFootPlacementPlanner(LeafSystem):
         xs = self._state_in.Eval(context)
         q, v = xs[:7], xs[7:]
         stance = int(s[S["stance"]])
-        x, xd = self._lip(q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
+        ctx = self._lip_context(context)
+        x, xd = self._lip(ctx, q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
         X_step = s[S["X_step"]]
         x_acc = x
         if g.retime:  # the swing's own progress decides when a touchdown counts
@@ -227,7 +287,7 @@ class LipFootPlacementPlanner(LeafSystem):
             new = 1 - stance
             s[S["stance"]] = new
             s[S["foot_x_W"]], s[S["foot_z_W"]] = feet[new]
-            x, xd = self._lip(q, v, feet[new, 0], feet[new, 1])
+            x, xd = self._lip(ctx, q, v, feet[new, 0], feet[new, 1])
             s[S["x_start_S"]] = x
             s[S["transfer_hold"]] = 1.0 if g.transfer_min_force > 0.0 else 0.0
             s[S["L_prev"]] = s[S["L_des"]] if g.mode == "paper" else -x
@@ -266,9 +326,7 @@ class LipFootPlacementPlanner(LeafSystem):
             # The swing source moves the curve with the COM's own velocity, so integrate that
             # (L / (m z0) also counts the swing leg's angular momentum).
             if g.lip_point == "com":
-                # The LIP state's private context already holds this tick's q, v (its last
-                # call above, at the same q, v), so the COM velocity needs no second set-up.
-                xd = self._lip.com_velocity_x()
+                xd = self._lip.com_velocity_x(ctx)
             self._advance_swing_phase(s, q, x, xd, switch)
         discrete.set_value(0, np.array(s))
 
