@@ -8,6 +8,12 @@ LIP's xddot = g x / z0. The slopes dP/dx and d2P/dx2 are output as well, for a c
 tracks y = P - P_des(x(q)) (virtual constraints). With ``swing.retime`` the curves follow the
 re-timed phase sigma = s - delta of the planner (x - delta (X_step - x_start), moving at kappa
 xdot), and their slopes scale with kappa and kappa^2.
+
+As a Drake system: no state; the targets are computed once per context into the cache entry
+``targets`` (prerequisites: both inputs and the time), which all three outputs read. With the
+COM as phase variable its position and velocity come from the cache entry
+``phase_plant_context`` (a plant context at the ``plant_state`` input's q, v; Drake's
+InverseDynamics idiom), so nothing in the system object changes after __init__.
 """
 
 from __future__ import annotations
@@ -60,8 +66,8 @@ class SwingTrajectorySource(LeafSystem):
         landing_guard (2): [dy_sw_des/dx_sw, d2y_sw_des/dx_sw2] [-, 1/m], non-zero only while
             the landing guard holds the swing foot up: its height target then depends on the
             swing foot's own horizontal position x_sw.
-        targets (22): task_targets followed by landing_guard, computed in one Python call
-            (the controller's input; the two ports above share one cache entry).
+        targets (22): task_targets followed by landing_guard (the controller's input).
+    All three read the one ``targets`` cache entry.
     """
 
     def __init__(self, plant: MultibodyPlant, gait: Gait) -> None:
@@ -69,9 +75,17 @@ class SwingTrajectorySource(LeafSystem):
         self.set_name("swing_trajectory")
         self._gait = gait
         self._plant = plant
-        self._ctx = plant.CreateDefaultContext()
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._plan_in = self.DeclareVectorInputPort("planner_state", NSTATE)
+        # A plant context at the plant_state input's q, v (the COM phase variable).
+        self._plant_ctx = self.DeclareCacheEntry(
+            "phase_plant_context",
+            ValueProducer(
+                allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
+                calc=self._calc_plant_context,
+            ),
+            prerequisites_of_calc={self._state_in.ticket()},
+        )
         deps = {self._state_in.ticket(), self._plan_in.ticket(), self.time_ticket()}
         self._cache = self.DeclareCacheEntry(
             "targets",
@@ -81,32 +95,41 @@ class SwingTrajectorySource(LeafSystem):
             ),
             prerequisites_of_calc=deps,
         )
+        cached = {self._cache.ticket()}
         self.DeclareVectorOutputPort(
             "targets",
             NTARGETS,
-            lambda c, o: o.SetFromVector(self._targets(c)),
-            prerequisites_of_calc=deps,
+            lambda c, o: o.SetFromVector(self._cache.Eval(c)),
+            prerequisites_of_calc=cached,
         )
         self.DeclareVectorOutputPort(
             "task_targets",
             20,
             lambda c, o: o.SetFromVector(self._cache.Eval(c)[:20]),
-            prerequisites_of_calc=deps,
+            prerequisites_of_calc=cached,
         )
         self.DeclareVectorOutputPort(
             "landing_guard",
             2,
             lambda c, o: o.SetFromVector(self._cache.Eval(c)[20:]),
-            prerequisites_of_calc=deps,
+            prerequisites_of_calc=cached,
         )
 
-    def phase_state(self, q: np.ndarray, v: np.ndarray, foot_x: float) -> tuple[float, float]:
-        """(x, xdot) of the phase variable in S: hip (paper) or COM position and velocity."""
+    def _calc_plant_context(self, context: Context, value: AbstractValue) -> None:
+        """The ``phase_plant_context`` cache entry: the plant at the plant_state input."""
+        xs = self._state_in.Eval(context)
+        ctx = value.get_mutable_value()
+        self._plant.SetPositions(ctx, xs[:7])
+        self._plant.SetVelocities(ctx, xs[7:])
+
+    def phase_state(self, context: Context, foot_x: float) -> tuple[float, float]:
+        """(x, xdot) of the phase variable in S [m, m/s] at ``context``'s plant_state: hip
+        (paper) or whole-body COM position and velocity, relative to the world x ``foot_x``
+        [m] of the stance foot point."""
+        xs = self._state_in.Eval(context)
         if self._gait.lip_point == "hip":
-            return q[model.Q_X] - foot_x, v[model.Q_X]
-        plant, ctx = self._plant, self._ctx
-        plant.SetPositions(ctx, q)
-        plant.SetVelocities(ctx, v)
+            return xs[model.Q_X] - foot_x, xs[model.NQ + model.Q_X]
+        plant, ctx = self._plant, self._plant_ctx.Eval(context)
         c = plant.CalcCenterOfMassPositionInWorld(ctx)
         cd = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
         return c[0] - foot_x, cd[0]
@@ -117,7 +140,7 @@ class SwingTrajectorySource(LeafSystem):
         xs = self._state_in.Eval(context)
         # Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
         p = self._plan_in.Eval(context).tolist()
-        x, xd = self.phase_state(xs[:7], xs[7:], p[S["foot_x_W"]])
+        x, xd = self.phase_state(context, p[S["foot_x_W"]])
         xdd = g.g * x / g.z0  # LIP, eq (2)
         kap = 1.0
         if g.retime:
