@@ -1,0 +1,443 @@
+"""Each walking LeafSystem alone (issue 12 item 5): its inputs fixed with FixValue on the named
+ports, its outputs and discrete updates checked against values computed by hand here.
+
+Configurations are chosen so that the hand computation is short: straight legs (knee 0) and an
+upright torso, where the foot points, the whole-body COM and the gravity torques have closed
+forms in the link angles (Table 1: links 0.4 m, 5.024 kg, COM 0.2 m from the proximal joint;
+torso 18.84 kg, COM 0.1 m above the hip; g = 9.81 m/s^2). Positive joint angles swing the
+distal end toward -x (lipwalk_drake.model). Frames: world W (x forward, z up) and the
+stance-foot frame S (origin at the stance foot point, axes parallel to W).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from lipwalk_drake.gait import resolve
+from lipwalk_drake.scenario import load_scenario
+from lipwalk_drake.systems.controller import TaskSpaceController
+from lipwalk_drake.systems.planner import LipFootPlacementPlanner, S, initial_state
+from lipwalk_drake.systems.swing_source import NTARGETS, SwingTrajectorySource
+
+DT = 0.001  # s, the plant's time step (the planner's and controller's update period)
+G = 9.81  # m/s^2
+M_LINK, M_TORSO = 5.024, 18.84  # kg
+M_TOTAL = M_TORSO + 4 * M_LINK  # 38.936 kg
+L = 0.4  # m, thigh and shank
+
+
+@pytest.fixture(scope="module")
+def plant(plant_and_context):
+    return plant_and_context[0]
+
+
+def _gait(mode: str, *overrides: str):
+    return resolve(
+        load_scenario(
+            "paper_edes05", [f"controller.mode={mode}", "output.meshcat=false", *overrides]
+        )
+    )
+
+
+def _q(x_hip: float, z_hip: float, hip_r: float, hip_l: float) -> np.ndarray:
+    """Plant positions: torso upright, both knees straight, thighs at hip_r, hip_l [rad]."""
+    return np.array([x_hip, z_hip, 0.0, hip_r, 0.0, hip_l, 0.0])
+
+
+def _foot(x_hip: float, z_hip: float, hip: float) -> tuple[float, float]:
+    """World x, z of the foot point of a straight leg at thigh angle ``hip`` (upright torso)."""
+    return x_hip - 2 * L * math.sin(hip), z_hip - 2 * L * math.cos(hip)
+
+
+def _com_x(x_hip: float, hip_r: float, hip_l: float) -> float:
+    """Whole-body COM x [m] for straight legs and an upright torso: each leg's thigh and shank
+    COMs are 0.2 m and 0.6 m along the leg from the hip."""
+    return x_hip - M_LINK * 0.8 * (math.sin(hip_r) + math.sin(hip_l)) / M_TOTAL
+
+
+def _plan_state(gait, **fields: float) -> np.ndarray:
+    s = initial_state(_q(0.0, 0.8, 0.0, 0.0), gait)
+    s[S["t_touchdown"]] = -1.0
+    s[S["transfer_hold"]] = 0.0
+    s[S["swing_lag"]] = 0.0
+    s[S["swing_rate"]] = 1.0
+    for k, v in fields.items():
+        s[S[k]] = v
+    return s
+
+
+# --- planner -------------------------------------------------------------------------------------
+
+
+def _planner(plant, gait, s: np.ndarray, q: np.ndarray, v: np.ndarray, forces, t: float = 1.25):
+    planner = LipFootPlacementPlanner(plant, gait, q, DT)
+    ctx = planner.CreateDefaultContext()
+    ctx.SetTime(t)
+    ctx.get_mutable_discrete_state_vector().SetFromVector(s)
+    planner.GetInputPort("plant_state").FixValue(ctx, np.concatenate([q, v]))
+    planner.GetInputPort("foot_forces_W").FixValue(ctx, np.asarray(forces, dtype=float))
+    return planner, ctx
+
+
+def _update(planner, ctx) -> np.ndarray:
+    return planner.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector()
+
+
+@pytest.mark.parametrize("ahead", [True, False])
+def test_planner_switches_stance_when_the_hip_reaches_the_trigger(plant, ahead):
+    """Paper planner (hip LIP point, position switch): once x = x_hip - foot_x reaches X the
+    stance flips to the other leg, whose foot point becomes the stance foot, the step count
+    increments and the new stance starts at x_start = -(distance from the new foot to the hip);
+    just short of X nothing switches."""
+    g = _gait("paper")
+    X = 0.5 * 0.4 * 0.75  # eq (11): 0.5 mu H
+    assert g.X == pytest.approx(X, rel=1e-12)
+    # right (stance) foot behind the hip by exactly X (+-1 mm), left foot 0.2 m ahead
+    d = X + (1e-3 if ahead else -1e-3)
+    hip_r, hip_l = math.asin(d / (2 * L)), -math.asin(0.2 / (2 * L))
+    xh, zh = 1.0, 0.8 * math.cos(hip_r)
+    q = _q(xh, zh, hip_r, hip_l)
+    fr, fl = _foot(xh, zh, hip_r), _foot(xh, zh, hip_l)
+    s = _plan_state(
+        g, stance=0, foot_x_W=fr[0], foot_z_W=fr[1], steps=3, L_des=0.2, X_step=X, t_touchdown=0.7
+    )
+    planner, ctx = _planner(plant, g, s, q, np.zeros(7), [0.0, 300.0, 0.0, 80.0])
+    new = _update(planner, ctx)
+    if not ahead:
+        assert (new[S["stance"]], new[S["steps"]], new[S["foot_x_W"]]) == (0, 3, s[S["foot_x_W"]])
+        return
+    assert new[S["stance"]] == 1 and new[S["steps"]] == 4
+    assert new[S["foot_x_W"]] == pytest.approx(xh + 0.2, abs=1e-12)
+    assert new[S["foot_z_W"]] == pytest.approx(fl[1], abs=1e-12)
+    assert new[S["t_touchdown"]] == 1.25
+    assert new[S["x_start_S"]] == pytest.approx(-0.2, abs=1e-12)
+    assert new[S["L_prev"]] == 0.2  # paper: L' = the L_des the step was planned with
+    assert new[S["swing_x0_S"]] == pytest.approx(-(d + 0.2), abs=1e-12)  # old foot in new S
+    assert new[S["swing_y0_S"]] == pytest.approx(fr[1] - fl[1], abs=1e-12)
+
+
+@pytest.mark.parametrize(
+    "xd, case", [(0.85, "eq15"), (1.3, "clamp_hi"), (0.62, "clamp_lo"), (0.2, "b<=0")]
+)
+def test_planner_foot_placement_is_eq15_clamped_by_eq18(plant, xd, case):
+    """L_des = sqrt(2 y0/g (E - E_des) + X^2) (eq 15), clamped to [0.6 X, 1.6 X] (eq 18), with
+    E = xd^2/2 - g x^2/(2 y0) (eq 3) of the hip about the stance foot, y0 = H = 0.75 m, E_des
+    from the desired_orbit_energy input; the trigger stays X (no adaptive trigger)."""
+    g = _gait("paper")
+    y0, X, e_des = 0.75, 0.5 * 0.4 * 0.75, 0.3
+    assert (g.lo, g.hi, g.z0) == (0.6, 1.6, 0.75)
+    x = 0.04  # hip 4 cm ahead of the right foot
+    hip_r = math.asin(x / (2 * L))
+    xh, zh = 2.0, 0.8 * math.cos(hip_r)
+    q = _q(xh, zh, hip_r, -0.2)
+    v = np.zeros(7)
+    v[0] = xd
+    fr = _foot(xh, zh, hip_r)
+    s = _plan_state(g, stance=0, foot_x_W=fr[0], foot_z_W=fr[1], x_start_S=-0.15, X_step=X)
+    planner, ctx = _planner(plant, g, s, q, v, [0.0, 380.0, 0.0, 0.0])
+    planner.GetInputPort("desired_orbit_energy").FixValue(ctx, [e_des])
+    new = _update(planner, ctx)
+    E = 0.5 * xd * xd - 0.5 * G / y0 * x * x
+    b = 2 * y0 / G * (E - e_des) + X * X
+    L_hand = {
+        "eq15": math.sqrt(b) if b > 0 else None,
+        "clamp_hi": 1.6 * X,
+        "clamp_lo": 0.6 * X,
+        "b<=0": 0.6 * X,
+    }[case]
+    if case == "eq15":
+        assert 0.6 * X < L_hand < 1.6 * X
+    if case == "clamp_lo":
+        assert 0 < b < (0.6 * X) ** 2
+    if case == "b<=0":
+        assert b <= 0
+    assert new[S["stance"]] == 0 and new[S["steps"]] == s[S["steps"]]
+    assert new[S["L_des"]] == pytest.approx(L_hand, rel=1e-12)
+    assert new[S["X_step"]] == pytest.approx(X, rel=1e-12)
+    assert new[S["E_plan"]] == pytest.approx(E, rel=1e-12, abs=1e-15)
+    # the outputs read the state as it is in the context (before the update)
+    assert planner.GetOutputPort("step_lengths").Eval(ctx)[1] == s[S["L_des"]]
+    e_out = planner.GetOutputPort("orbit_energy").Eval(ctx)[0]
+    assert e_out == pytest.approx(E, rel=1e-12, abs=1e-15)
+
+
+@pytest.mark.parametrize("fz_swing", [80.0, 40.0])
+def test_planner_touchdown_switch_needs_the_swing_foots_normal_force(plant, fz_swing):
+    """Completed planner (COM LIP point, touchdown switch): with the COM past 0.9 X_step, the
+    stance switches when the swing foot's normal force exceeds touchdown_force (50 N), not
+    below it. The new stance's x_start is the COM relative to the new foot, L' = -x_start; the
+    weight transfer starts (transfer_hold = 1) and the swing phase is reset."""
+    g = _gait("completed")
+    assert (g.switch, g.lip_point, g.touchdown_force, g.touchdown_min_ratio) == (
+        "touchdown",
+        "com",
+        50.0,
+        0.9,
+    )
+    a = 0.3  # right thigh behind, left thigh ahead: both feet on the same level
+    xh, zh = 0.5, 2 * L * math.cos(a)
+    q = _q(xh, zh, a, -a)
+    fr, fl = _foot(xh, zh, a), _foot(xh, zh, -a)
+    x = _com_x(xh, a, -a) - fr[0]  # = 0.8 sin a: the COM is over the hip here
+    X_step = 0.2
+    assert x >= 0.9 * X_step
+    s = _plan_state(
+        g, stance=0, foot_x_W=fr[0], foot_z_W=fr[1], steps=7, X_step=X_step, x_start_S=-0.18
+    )
+    planner, ctx = _planner(plant, g, s, q, np.zeros(7), [0.0, 330.0, 0.0, fz_swing], t=2.0)
+    new = _update(planner, ctx)
+    if fz_swing < 50.0:
+        assert (new[S["stance"]], new[S["steps"]]) == (0, 7)
+        return
+    assert (new[S["stance"]], new[S["steps"]], new[S["t_touchdown"]]) == (1, 8, 2.0)
+    assert new[S["foot_x_W"]] == pytest.approx(fl[0], abs=1e-12)
+    x_new = _com_x(xh, a, -a) - fl[0]
+    assert new[S["x_start_S"]] == pytest.approx(x_new, abs=1e-12)
+    assert new[S["L_prev"]] == pytest.approx(-x_new, abs=1e-12)
+    assert new[S["swing_x0_S"]] == pytest.approx(fr[0] - fl[0], abs=1e-12)
+    assert new[S["transfer_hold"]] == 1.0 and new[S["stance_fz"]] == fz_swing
+    assert (new[S["swing_lag"]], new[S["swing_rate"]]) == (0.0, 1.0)
+
+
+# --- swing trajectory source ---------------------------------------------------------------------
+
+
+def _swing(plant, gait, s: np.ndarray, q: np.ndarray, v: np.ndarray, t: float = 1.0):
+    src = SwingTrajectorySource(plant, gait)
+    ctx = src.CreateDefaultContext()
+    ctx.SetTime(t)
+    src.GetInputPort("plant_state").FixValue(ctx, np.concatenate([q, v]))
+    src.GetInputPort("planner_state").FixValue(ctx, s)
+    return src, ctx
+
+
+@pytest.mark.parametrize("x", [-0.06, 0.075])  # before and after mid-stance (x = 0)
+def test_swing_source_follows_the_paper_curve_eqs27_28(plant, x):
+    """Paper swing curve of the hip position x in S: x <= 0: x_sw = (L' + X) sin(pi x/(2L')),
+    y_sw = h/2 (1 + cos(pi x/L')); x > 0 the same with X, L_des; time derivatives by the chain
+    rule with xdot and the LIP's xddot = g x / H. Posture targets: theta = 0, y_hip = H."""
+    g = _gait("paper")
+    X, H, h = 0.5 * 0.4 * 0.75, 0.75, 0.03
+    assert g.clearance == h
+    Lp, Ld, xd = 0.13, 0.17, 0.45
+    hip_r = math.asin(x / (2 * L))  # x = x_hip - foot_x = 0.8 sin(hip_r)
+    xh, zh = 3.0, 0.8 * math.cos(hip_r)
+    q = _q(xh, zh, hip_r, 0.1)
+    v = np.zeros(7)
+    v[0] = xd
+    fr = _foot(xh, zh, hip_r)
+    s = _plan_state(g, stance=0, foot_x_W=fr[0], foot_z_W=fr[1], L_prev=Lp, L_des=Ld, X_step=X)
+    src, ctx = _swing(plant, g, s, q, v)
+    r = src.GetOutputPort("targets").Eval(ctx)
+    span, amp = (Lp, Lp + X) if x <= 0 else (X, Ld + X)
+    kx, ky = math.pi / (2 * span), math.pi / span
+    xw, xw1, xw2 = (
+        amp * math.sin(kx * x),
+        amp * kx * math.cos(kx * x),
+        -amp * kx**2 * math.sin(kx * x),
+    )
+    yw = h / 2 * (1 + math.cos(ky * x))
+    yw1, yw2 = -h / 2 * ky * math.sin(ky * x), -h / 2 * ky**2 * math.cos(ky * x)
+    xdd = G * x / H
+    expect = np.zeros(NTARGETS)
+    expect[0:4] = [0.0, H, xw, yw]
+    expect[4:8] = [0.0, 0.0, xw1 * xd, yw1 * xd]
+    expect[8:12] = [0.0, 0.0, xw2 * xd * xd + xw1 * xdd, yw2 * xd * xd + yw1 * xdd]
+    expect[12:20] = [0.0, 0.0, xw1, yw1, 0.0, 0.0, xw2, yw2]
+    np.testing.assert_allclose(r, expect, rtol=1e-9, atol=1e-12)
+    # the other two outputs are the same computation, split
+    np.testing.assert_array_equal(src.GetOutputPort("task_targets").Eval(ctx), r[:20])
+    np.testing.assert_array_equal(src.GetOutputPort("landing_guard").Eval(ctx), r[20:])
+
+
+def test_swing_source_smooth_curve_at_half_phase_and_the_weight_transfer(plant):
+    """Completed swing curve (COM phase variable) at phase s = 1/2, where b(s) = 3s^2 - 2s^3 =
+    1/2 and b'(s) = 3/2: x_sw = (xs0 + X + L)/2, y_sw = ys0/2 + h + slope span/8 (landing
+    depth 0), dx_sw/dt = 3/2 (X + L - xs0)/span xdot_com. Inside the weight transfer after a
+    touchdown the target is the lift-off point itself."""
+    g = _gait("completed")
+    h, slope = 0.03, 0.15
+    assert (g.shape, g.clearance, g.press_slope, g.landing_depth) == ("smooth", h, slope, 0.0)
+    a = 0.05
+    xh, zh = 1.0, 2 * L * math.cos(a)
+    q = _q(xh, zh, a, -0.3)
+    v = np.zeros(7)
+    v[0] = 0.4  # every body translates: the COM moves at 0.4 m/s
+    fr = _foot(xh, zh, a)
+    x = _com_x(xh, a, -0.3) - fr[0]
+    X_step, L_des, xs0, ys0 = 0.19, 0.2, -0.25, 0.004
+    x_start = 2 * x - X_step  # so that s = (x - x_start)/(X_step - x_start) = 1/2
+    span = X_step - x_start
+    fields = dict(stance=0, foot_x_W=fr[0], foot_z_W=fr[1], X_step=X_step, L_des=L_des)
+    fields.update(x_start_S=x_start, swing_x0_S=xs0, swing_y0_S=ys0, t_touchdown=0.5)
+    s = _plan_state(g, **fields)
+    src, ctx = _swing(plant, g, s, q, v, t=1.0)
+    r = src.GetOutputPort("targets").Eval(ctx)
+    assert r[1] == g.height_target == 0.61  # COM height task
+    assert r[2] == pytest.approx((xs0 + X_step + L_des) / 2, abs=1e-12)
+    assert r[3] == pytest.approx(ys0 / 2 + h + slope * span / 8, abs=1e-12)
+    assert r[6] == pytest.approx(1.5 * (X_step + L_des - xs0) / span * 0.4, rel=1e-9)
+    assert r[20] == 0.0  # the landing guard does not hold the foot up at this height
+    # 10 ms after a touchdown (weight transfer 30 ms): the lift-off point, no motion
+    s2 = s.copy()
+    s2[S["t_touchdown"]] = 0.99
+    src.GetInputPort("planner_state").FixValue(ctx, s2)
+    r2 = src.GetOutputPort("targets").Eval(ctx)
+    assert (r2[2], r2[3]) == (xs0, ys0) and not np.any(r2[4:20])
+
+
+def test_swing_source_computes_once_per_context(plant):
+    """The three outputs read one cache entry: one computation per change of an input (or of
+    the time, which the weight-transfer window reads)."""
+    g = _gait("completed")
+    s = _plan_state(g, stance=0, foot_x_W=-0.1, foot_z_W=0.0)
+    src, ctx = _swing(plant, g, s, _q(0.0, 0.78, 0.1, -0.1), np.zeros(7))
+    calls = []
+    real = src._targets
+    src._targets = lambda c: calls.append(c.get_time()) or real(c)
+    for name in ("task_targets", "targets", "landing_guard", "targets"):
+        src.GetOutputPort(name).Eval(ctx)
+    assert len(calls) == 1
+    ctx.SetTime(1.5)
+    src.GetOutputPort("targets").Eval(ctx)
+    src.GetOutputPort("task_targets").Eval(ctx)
+    assert calls == [1.0, 1.5]
+
+
+# --- task-space controller -----------------------------------------------------------------------
+
+
+def _controller(plant, gait, q: np.ndarray, plan: np.ndarray, targets: np.ndarray):
+    ctrl = TaskSpaceController(plant, gait, DT)
+    ctx = ctrl.CreateDefaultContext()
+    ctrl.GetInputPort("plant_state").FixValue(ctx, np.concatenate([q, np.zeros(7)]))
+    ctrl.GetInputPort("planner_state").FixValue(ctx, plan)
+    ctrl.GetInputPort("targets").FixValue(ctx, targets)
+    return ctrl, ctx
+
+
+def _static_case(gait, beta: float, phi: float, height: str):
+    """At rest, upright torso, straight legs: the right (stance) leg at thigh angle beta with
+    its foot point at (0.3, 0), the left leg at phi; the targets equal the task positions
+    [theta, y_height, x_sw - x_st, y_sw - y_st] (zero task error, zero desired rates). (A
+    vertical straight stance leg is a singular J: the hip cannot move up or down.)"""
+    sb, cb, sp, cp = math.sin(beta), math.cos(beta), math.sin(phi), math.cos(phi)
+    xh, zh = 0.3 + 2 * L * sb, 2 * L * cb
+    q = _q(xh, zh, beta, phi)
+    plan = _plan_state(gait, stance=0, foot_x_W=0.3, foot_z_W=0.0)
+    if height == "hip":
+        y = zh
+    else:  # COM height over the stance foot: torso COM 0.1 m above the hip
+        mz = M_TORSO * (zh + 0.1) + M_LINK * (0.8 * cb + 2 * zh - 0.8 * cp)
+        y = mz / M_TOTAL
+    tgt = np.zeros(NTARGETS)
+    tgt[0:4] = [0.0, y, 2 * L * (sb - sp), 2 * L * (cb - cp)]
+    return q, plan, tgt
+
+
+def _gravity(beta: float, phi: float) -> tuple[np.ndarray, float]:
+    """G = dV/dq_e of the pinned biped of :func:`_static_case` by hand: (actuated rows in
+    actuation order [right_hip, right_knee, left_hip, left_knee] [N m], G_5 = dV/dtheta).
+
+    Stance knee: the shank turns about the foot, the rest (m_total - m) rides on the knee:
+    -g sin(beta) (0.2 m + 0.4 (m_total - m)). Stance hip: the whole stance leg turns about the
+    foot, the rest (m_total - 2m) rides on the hip: -0.8 g sin(beta) (m_total - m). Swing hip
+    and knee: 0.8 m g sin(phi), 0.2 m g sin(phi). Torso pitch (everything turns about the
+    foot): -g m_total (x_com - x_foot) = the sum of both hips' rows.
+    """
+    sb, sp = math.sin(beta), math.sin(phi)
+    hip_r = -0.8 * G * sb * (M_TOTAL - M_LINK)
+    knee_r = -G * sb * (0.2 * M_LINK + 0.4 * (M_TOTAL - M_LINK))
+    hip_l, knee_l = 0.8 * M_LINK * G * sp, 0.2 * M_LINK * G * sp
+    return np.array([hip_r, knee_r, hip_l, knee_l]), hip_r + hip_l
+
+
+@pytest.mark.parametrize("beta, phi", [(0.15, 0.35), (-0.1, -0.2)])
+def test_controller_at_zero_task_error_compensates_gravity(plant, beta, phi):
+    """Paper controller, at rest with zero task error: qdd = 0, so tau = G (eq 36), the
+    gravity torques of :func:`_gravity`. The diagnostics report the stance foot's force
+    (0, m_total g) and the unactuated row G_5 (not enforced by the paper's controller)."""
+    g = _gait("paper")
+    ctrl, ctx = _controller(plant, g, *_static_case(g, beta, phi, "hip"))
+    tau_hand, g5 = _gravity(beta, phi)
+    tau = ctrl.GetOutputPort("actuation").Eval(ctx)
+    np.testing.assert_allclose(tau, tau_hand, rtol=1e-9, atol=1e-8)
+    diag = ctrl.GetOutputPort("diagnostics").Eval(ctx)
+    np.testing.assert_allclose(diag, [1.0, 0.0, M_TOTAL * G, g5], rtol=1e-9, atol=1e-8)
+
+
+@pytest.mark.parametrize("beta, phi", [(0.15, 0.3), (-0.1, -0.2)])
+def test_completed_controller_keeps_the_weight_on_the_stance_foot(plant, beta, phi):
+    """Completed controller (COM height task, null-space term), at rest with zero task error:
+    the commanded task accelerations are zero, so the COM does not accelerate vertically and
+    the predicted normal force is m_total g; the null-space term makes the unactuated row
+    vanish (the paper's controller leaves G_5 there), so the torques differ from G."""
+    g = _gait("completed")
+    assert g.null_space and g.height_task == "com"
+    ctrl, ctx = _controller(plant, g, *_static_case(g, beta, phi, "com"))
+    diag = ctrl.GetOutputPort("diagnostics").Eval(ctx)
+    assert diag[0] == 1.0  # beta: nothing to scale
+    assert diag[2] == pytest.approx(M_TOTAL * G, rel=1e-9)
+    assert diag[3] == pytest.approx(0.0, abs=1e-9)
+    tau = ctrl.GetOutputPort("actuation").Eval(ctx)
+    assert np.max(np.abs(tau - _gravity(beta, phi)[0])) > 1.0
+
+
+@pytest.mark.parametrize("beta, phi", [(0.15, 0.4), (-0.15, -0.4)])
+def test_controller_saturates_each_torque_at_the_limit(plant, beta, phi):
+    """With torque_limit = 10 N m each of the gravity torques of :func:`_gravity` beyond
+    +-10 N m (both stance joints, 21-40 N m, and the swing hip, 15.4 N m) is clamped to
+    exactly +-10 while the swing knee's 3.8 N m passes unchanged; the diagnostics keep the
+    model's unclamped residual."""
+    g = _gait("paper", "controller.torque_limit=10.0")
+    ctrl, ctx = _controller(plant, g, *_static_case(g, beta, phi, "hip"))
+    tau_hand, g5 = _gravity(beta, phi)
+    tau = ctrl.GetOutputPort("actuation").Eval(ctx)
+    s = math.copysign(10.0, phi)
+    assert (tau[0], tau[1], tau[2]) == (-s, -s, s)
+    assert abs(tau_hand[3]) < 10.0
+    assert tau[3] == pytest.approx(tau_hand[3], rel=1e-9)
+    assert ctrl.GetOutputPort("diagnostics").Eval(ctx)[3] == pytest.approx(g5, rel=1e-9)
+
+
+def test_controller_computes_the_law_once_for_both_outputs(plant):
+    """actuation and diagnostics read one cache entry: one control-law computation per change
+    of what it depends on (an input, the time, the discrete state), none for a second read."""
+    g = _gait("completed")
+    ctrl, ctx = _controller(plant, g, *_static_case(g, 0.15, 0.3, "com"))
+    calls = []
+    real = ctrl._torques
+    ctrl._torques = lambda *a: calls.append(1) or real(*a)
+    act, diag = ctrl.GetOutputPort("actuation"), ctrl.GetOutputPort("diagnostics")
+    d0 = diag.Eval(ctx).copy()
+    t0 = act.Eval(ctx).copy()
+    act.Eval(ctx)
+    diag.Eval(ctx)
+    assert len(calls) == 1
+    ctx.SetTime(0.5)
+    np.testing.assert_array_equal(act.Eval(ctx), t0)  # recomputed, the same values
+    assert len(calls) == 2
+    ctx.get_mutable_discrete_state_vector().SetFromVector(np.zeros(8))
+    np.testing.assert_array_equal(diag.Eval(ctx), d0)
+    assert len(calls) == 3
+
+
+def test_controller_update_keeps_the_last_two_force_samples(plant):
+    """The normal-force lookahead's discrete state is [previous sample (4), latest (4)] of the
+    foot_forces_W input: each periodic update shifts it by one sample."""
+    g = _gait("completed")
+    assert g.fz_lookahead > 0.0
+    ctrl, ctx = _controller(plant, g, *_static_case(g, 0.15, 0.3, "com"))
+    assert np.all(np.isnan(ctx.get_discrete_state_vector().CopyToVector()))
+    forces = ctrl.GetInputPort("foot_forces_W")
+    f1, f2 = np.array([1.0, 300.0, -2.0, 80.0]), np.array([3.0, 310.0, -4.0, 70.0])
+    forces.FixValue(ctx, f1)
+    x1 = ctrl.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector()
+    assert np.all(np.isnan(x1[:4])) and np.array_equal(x1[4:], f1)
+    ctx.get_mutable_discrete_state_vector().SetFromVector(x1)
+    forces.FixValue(ctx, f2)
+    x2 = ctrl.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector()
+    np.testing.assert_array_equal(x2, np.concatenate([f1, f2]))
