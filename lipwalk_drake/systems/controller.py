@@ -301,7 +301,7 @@ class TaskSpaceController(LeafSystem):
         )
         fz_meas = forces[2 * stance + 1] if forces is not None else np.inf
         if self._fz_rate and forces is not None:
-            prev = context.get_discrete_state(0).value()[2 * stance + 1]
+            prev = context.get_discrete_state_vector().GetAtIndex(2 * stance + 1)
             if prev == prev:  # not NaN (the first tick)
                 fz_meas = min(fz_meas, fz_meas + (fz_meas - prev) * (g.fz_lookahead / self._dt))
         sh = None  # the terms of J shared by every family of this J (_shared)

@@ -122,11 +122,10 @@ class SwingTrajectorySource(LeafSystem):
         self._plant.SetPositions(ctx, xs[:7])
         self._plant.SetVelocities(ctx, xs[7:])
 
-    def phase_state(self, context: Context, foot_x: float) -> tuple[float, float]:
-        """(x, xdot) of the phase variable in S [m, m/s] at ``context``'s plant_state: hip
-        (paper) or whole-body COM position and velocity, relative to the world x ``foot_x``
-        [m] of the stance foot point."""
-        xs = self._state_in.Eval(context)
+    def phase_state(self, context: Context, xs: np.ndarray, foot_x: float) -> tuple[float, float]:
+        """(x, xdot) of the phase variable in S [m, m/s] at plant state ``xs`` (14, the
+        context's plant_state input): hip (paper) or whole-body COM position and velocity,
+        relative to the world x ``foot_x`` [m] of the stance foot point."""
         if self._gait.lip_point == "hip":
             return xs[model.Q_X] - foot_x, xs[model.NQ + model.Q_X]
         plant, ctx = self._plant, self._plant_ctx.Eval(context)
@@ -140,7 +139,7 @@ class SwingTrajectorySource(LeafSystem):
         xs = self._state_in.Eval(context)
         # Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
         p = self._plan_in.Eval(context).tolist()
-        x, xd = self.phase_state(context, p[S["foot_x_W"]])
+        x, xd = self.phase_state(context, xs, p[S["foot_x_W"]])
         xdd = g.g * x / g.z0  # LIP, eq (2)
         kap = 1.0
         if g.retime:
