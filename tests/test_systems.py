@@ -297,7 +297,7 @@ def test_swing_source_computes_once_per_context(plant):
     src, ctx = _swing(plant, g, s, _q(0.0, 0.78, 0.1, -0.1), np.zeros(7))
     calls = []
     real = src._targets
-    src._targets = lambda c: calls.append(c.get_time()) or real(c)
+    src._targets = lambda c, *a: calls.append(c.get_time()) or real(c, *a)
     for name in ("task_targets", "targets", "landing_guard", "targets"):
         src.GetOutputPort(name).Eval(ctx)
     assert len(calls) == 1

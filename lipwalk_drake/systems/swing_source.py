@@ -10,10 +10,9 @@ re-timed phase sigma = s - delta of the planner (x - delta (X_step - x_start), m
 xdot), and their slopes scale with kappa and kappa^2.
 
 As a Drake system: no state; the targets are computed once per context into the cache entry
-``targets`` (prerequisites: both inputs and the time), which all three outputs read. With the
-COM as phase variable its position and velocity come from the cache entry
-``phase_plant_context`` (a plant context at the ``plant_state`` input's q, v; Drake's
-InverseDynamics idiom), so nothing in the system object changes after __init__.
+``targets`` (prerequisites: both inputs and the time), which all three outputs read. Its value
+(:class:`TargetsValue`) also holds that context's scratch plant context, for the COM phase
+variable, so nothing in the system object changes after __init__.
 """
 
 from __future__ import annotations
@@ -53,6 +52,30 @@ def landing_guard(
     return height * (1.0 - sigma) / (1.0 - start), -k
 
 
+class TargetsValue:
+    """The value of the swing source's ``targets`` cache entry in one context.
+
+    Attributes:
+        r: (22,) task_targets (20) followed by landing_guard (2), see
+            :class:`SwingTrajectorySource`.
+        plant_context: this context's scratch plant context (set to the plant_state input by
+            each calculation before it is read; used for the COM phase variable).
+    A clone of the context (``copy.deepcopy`` of this value) copies ``r`` and gets a plant
+    context of its own.
+    """
+
+    __slots__ = ("r", "plant_context")
+
+    def __init__(self, plant_context: Context) -> None:
+        self.r = np.zeros(NTARGETS)
+        self.plant_context = plant_context
+
+    def __deepcopy__(self, memo: dict) -> TargetsValue:
+        new = TargetsValue(self.plant_context.Clone())
+        new.r = self.r.copy()
+        return new
+
+
 class SwingTrajectorySource(LeafSystem):
     """Task targets from the plant state and the planner's state.
 
@@ -77,21 +100,12 @@ class SwingTrajectorySource(LeafSystem):
         self._plant = plant
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._plan_in = self.DeclareVectorInputPort("planner_state", NSTATE)
-        # A plant context at the plant_state input's q, v (the COM phase variable).
-        self._plant_ctx = self.DeclareCacheEntry(
-            "phase_plant_context",
-            ValueProducer(
-                allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
-                calc=self._calc_plant_context,
-            ),
-            prerequisites_of_calc={self._state_in.ticket()},
-        )
         deps = {self._state_in.ticket(), self._plan_in.ticket(), self.time_ticket()}
         self._cache = self.DeclareCacheEntry(
             "targets",
             ValueProducer(
-                allocate=AbstractValue.Make(np.zeros(NTARGETS)).Clone,
-                calc=lambda c, o: o.set_value(self._targets(c)),
+                allocate=lambda: AbstractValue.Make(TargetsValue(plant.CreateDefaultContext())),
+                calc=self._calc_targets,
             ),
             prerequisites_of_calc=deps,
         )
@@ -99,47 +113,50 @@ class SwingTrajectorySource(LeafSystem):
         self.DeclareVectorOutputPort(
             "targets",
             NTARGETS,
-            lambda c, o: o.SetFromVector(self._cache.Eval(c)),
+            lambda c, o: o.SetFromVector(self._cache.Eval(c).r),
             prerequisites_of_calc=cached,
         )
         self.DeclareVectorOutputPort(
             "task_targets",
             20,
-            lambda c, o: o.SetFromVector(self._cache.Eval(c)[:20]),
+            lambda c, o: o.SetFromVector(self._cache.Eval(c).r[:20]),
             prerequisites_of_calc=cached,
         )
         self.DeclareVectorOutputPort(
             "landing_guard",
             2,
-            lambda c, o: o.SetFromVector(self._cache.Eval(c)[20:]),
+            lambda c, o: o.SetFromVector(self._cache.Eval(c).r[20:]),
             prerequisites_of_calc=cached,
         )
 
-    def _calc_plant_context(self, context: Context, value: AbstractValue) -> None:
-        """The ``phase_plant_context`` cache entry: the plant at the plant_state input."""
-        xs = self._state_in.Eval(context)
-        ctx = value.get_mutable_value()
-        self._plant.SetPositions(ctx, xs[:7])
-        self._plant.SetVelocities(ctx, xs[7:])
+    def _calc_targets(self, context: Context, value: AbstractValue) -> None:
+        """The ``targets`` cache entry."""
+        w: TargetsValue = value.get_mutable_value()
+        w.r = self._targets(context, w.plant_context)
 
-    def phase_state(self, context: Context, xs: np.ndarray, foot_x: float) -> tuple[float, float]:
-        """(x, xdot) of the phase variable in S [m, m/s] at plant state ``xs`` (14, the
-        context's plant_state input): hip (paper) or whole-body COM position and velocity,
-        relative to the world x ``foot_x`` [m] of the stance foot point."""
+    def phase_state(
+        self, plant_context: Context, xs: np.ndarray, foot_x: float
+    ) -> tuple[float, float]:
+        """(x, xdot) of the phase variable in S [m, m/s] at plant state ``xs`` (14): hip
+        (paper) or whole-body COM position and velocity, relative to the world x ``foot_x`` [m]
+        of the stance foot point. ``plant_context`` (COM only) is scratch: set to ``xs`` here."""
         if self._gait.lip_point == "hip":
             return xs[model.Q_X] - foot_x, xs[model.NQ + model.Q_X]
-        plant, ctx = self._plant, self._plant_ctx.Eval(context)
+        plant, ctx = self._plant, plant_context
+        plant.SetPositions(ctx, xs[:7])
+        plant.SetVelocities(ctx, xs[7:])
         c = plant.CalcCenterOfMassPositionInWorld(ctx)
         cd = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
         return c[0] - foot_x, cd[0]
 
-    def _targets(self, context: Context) -> np.ndarray:
-        """task_targets (20) followed by landing_guard (2) at the context's inputs and time."""
+    def _targets(self, context: Context, plant_context: Context) -> np.ndarray:
+        """task_targets (20) followed by landing_guard (2) at the context's inputs and time
+        (``plant_context``: scratch, see :meth:`phase_state`)."""
         g = self._gait
         xs = self._state_in.Eval(context)
         # Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
         p = self._plan_in.Eval(context).tolist()
-        x, xd = self.phase_state(context, xs, p[S["foot_x_W"]])
+        x, xd = self.phase_state(plant_context, xs, p[S["foot_x_W"]])
         xdd = g.g * x / g.z0  # LIP, eq (2)
         kap = 1.0
         if g.retime:
