@@ -20,9 +20,11 @@ re-timed phase.
 
 As a Drake system: the state is the one discrete vector, changed only by the periodic update
 event; the outputs are functions of it and the inputs. With the COM as LIP point the update and
-``orbit_energy`` read the plant's COM and angular momentum from the cache entry
-``lip_plant_context`` (a plant context at the ``plant_state`` input's q, v; Drake's
-InverseDynamics idiom), so nothing in the system object changes after __init__.
+``orbit_energy`` compute the plant's COM and angular momentum in a scratch plant context held
+by the cache entry ``lip_scratch`` (Drake's idiom for per-context temporary storage, as
+LeafSystem's own ``scratch`` entry: prerequisite nothing_ticket, no calculation; each user sets
+it to the ``plant_state`` input before reading it), so nothing in the system object changes
+after __init__.
 """
 
 from __future__ import annotations
@@ -68,7 +70,7 @@ class LipState:
     """The LIP point state of the planner (hip or whole-body COM), read from a plant context.
 
     Holds only constants (the plant, the gait, the total mass); the plant context at the state
-    is the caller's (the planner's ``lip_plant_context`` cache entry).
+    is the caller's (the planner's ``lip_scratch`` cache entry).
     """
 
     def __init__(self, plant: MultibodyPlant, gait: Gait) -> None:
@@ -156,14 +158,15 @@ class LipFootPlacementPlanner(LeafSystem):
         self._plant = plant
         self._lip = LipState(plant, gait)
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
-        # A plant context at the plant_state input's q, v (the COM and its momentum).
-        self._plant_ctx = self.DeclareCacheEntry(
-            "lip_plant_context",
+        # Per-context scratch: a plant context for the COM and its momentum (see the module's
+        # docstring); never Eval'ed, so Drake never marks it up to date.
+        self._scratch = self.DeclareCacheEntry(
+            "lip_scratch",
             ValueProducer(
                 allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
-                calc=self._calc_plant_context,
+                calc=lambda context, value: None,
             ),
-            prerequisites_of_calc={self._state_in.ticket()},
+            prerequisites_of_calc={self.nothing_ticket()},
         )
         self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
         self._edes_in = self.DeclareVectorInputPort("desired_orbit_energy", 1)
@@ -216,14 +219,14 @@ class LipFootPlacementPlanner(LeafSystem):
         out.SetAtIndex(0, s[S["L_prev"]])
         out.SetAtIndex(1, s[S["L_des"]])
 
-    def _calc_plant_context(self, context: Context, value: AbstractValue) -> None:
-        """The ``lip_plant_context`` cache entry: the plant at the plant_state input."""
-        xs = self._state_in.Eval(context)
-        self._lip.set_state(value.get_mutable_value(), xs[:7], xs[7:])
-
-    def _lip_context(self, context: Context) -> Context | None:
-        """The plant context at this context's plant_state (None with the hip as LIP point)."""
-        return self._plant_ctx.Eval(context) if self._gait.lip_point != "hip" else None
+    def _lip_context(self, context: Context, q: np.ndarray, v: np.ndarray) -> Context | None:
+        """``context``'s scratch plant context, set to positions ``q`` and velocities ``v`` (the
+        plant_state input); None with the hip as LIP point (no plant context needed)."""
+        if self._gait.lip_point == "hip":
+            return None
+        ctx = self._scratch.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
+        self._lip.set_state(ctx, q, v)
+        return ctx
 
     def energy(
         self, q: np.ndarray, v: np.ndarray, s: np.ndarray, plant_context: Context | None = None
@@ -260,7 +263,8 @@ class LipFootPlacementPlanner(LeafSystem):
     def _calc_energy(self, context: Context, out: BasicVector) -> None:
         xs = self._state_in.Eval(context)
         s = context.get_discrete_state(0).value()
-        out.SetAtIndex(0, self.energy(xs[:7], xs[7:], s, self._lip_context(context)))
+        q, v = xs[:7], xs[7:]
+        out.SetAtIndex(0, self.energy(q, v, s, self._lip_context(context, q, v)))
 
     def _update(self, context: Context, discrete: DiscreteValues) -> None:
         g = self._gait
@@ -269,7 +273,7 @@ class LipFootPlacementPlanner(LeafSystem):
         xs = self._state_in.Eval(context)
         q, v = xs[:7], xs[7:]
         stance = int(s[S["stance"]])
-        ctx = self._lip_context(context)
+        ctx = self._lip_context(context, q, v)
         x, xd = self._lip(ctx, q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
         X_step = s[S["X_step"]]
         x_acc = x
