@@ -9,10 +9,13 @@ tracks y = P - P_des(x(q)) (virtual constraints). With ``swing.retime`` the curv
 re-timed phase sigma = s - delta of the planner (x - delta (X_step - x_start), moving at kappa
 xdot), and their slopes scale with kappa and kappa^2.
 
-As a Drake system: no state; the targets are computed once per context into the cache entry
-``targets`` (prerequisites: both inputs and the time), which all three outputs read. Its value
-(:class:`TargetsValue`) also holds that context's scratch plant context, for the COM phase
-variable, so nothing in the system object changes after __init__.
+As a Drake system: no state; the targets are computed once per context, by the ``targets``
+output port (prerequisites: both inputs and the time; the controller's input, so the loop's
+hot path has no further cache layer), and ``task_targets`` and ``landing_guard`` read that
+port's cached value. The COM phase variable is computed in a scratch plant context of the cache
+entry ``scratch`` (Drake's idiom for per-context temporary storage: prerequisite nothing_ticket,
+no calculation; set to the plant_state input before it is read), so nothing in the system
+object changes after __init__.
 """
 
 from __future__ import annotations
@@ -20,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import Context, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
 from lipwalk_drake import model, swing
 from lipwalk_drake.gait import Gait, swing_smooth_from
@@ -52,30 +55,6 @@ def landing_guard(
     return height * (1.0 - sigma) / (1.0 - start), -k
 
 
-class TargetsValue:
-    """The value of the swing source's ``targets`` cache entry in one context.
-
-    Attributes:
-        r: (22,) task_targets (20) followed by landing_guard (2), see
-            :class:`SwingTrajectorySource`.
-        plant_context: this context's scratch plant context (set to the plant_state input by
-            each calculation before it is read; used for the COM phase variable).
-    A clone of the context (``copy.deepcopy`` of this value) copies ``r`` and gets a plant
-    context of its own.
-    """
-
-    __slots__ = ("r", "plant_context")
-
-    def __init__(self, plant_context: Context) -> None:
-        self.r = np.zeros(NTARGETS)
-        self.plant_context = plant_context
-
-    def __deepcopy__(self, memo: dict) -> TargetsValue:
-        new = TargetsValue(self.plant_context.Clone())
-        new.r = self.r.copy()
-        return new
-
-
 class SwingTrajectorySource(LeafSystem):
     """Task targets from the plant state and the planner's state.
 
@@ -89,8 +68,8 @@ class SwingTrajectorySource(LeafSystem):
         landing_guard (2): [dy_sw_des/dx_sw, d2y_sw_des/dx_sw2] [-, 1/m], non-zero only while
             the landing guard holds the swing foot up: its height target then depends on the
             swing foot's own horizontal position x_sw.
-        targets (22): task_targets followed by landing_guard (the controller's input).
-    All three read the one ``targets`` cache entry.
+        targets (22): task_targets followed by landing_guard (the controller's input); the
+            other two read its cached value.
     """
 
     def __init__(self, plant: MultibodyPlant, gait: Gait) -> None:
@@ -100,42 +79,42 @@ class SwingTrajectorySource(LeafSystem):
         self._plant = plant
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._plan_in = self.DeclareVectorInputPort("planner_state", NSTATE)
-        deps = {self._state_in.ticket(), self._plan_in.ticket(), self.time_ticket()}
-        self._cache = self.DeclareCacheEntry(
-            "targets",
+        # Per-context scratch: a plant context for the COM phase variable; never Eval'ed.
+        self._scratch = self.DeclareCacheEntry(
+            "scratch",
             ValueProducer(
-                allocate=lambda: AbstractValue.Make(TargetsValue(plant.CreateDefaultContext())),
-                calc=self._calc_targets,
+                allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
+                calc=lambda context, value: None,
             ),
-            prerequisites_of_calc=deps,
+            prerequisites_of_calc={self.nothing_ticket()},
         )
-        cached = {self._cache.ticket()}
-        self.DeclareVectorOutputPort(
-            "targets",
-            NTARGETS,
-            lambda c, o: o.SetFromVector(self._cache.Eval(c).r),
-            prerequisites_of_calc=cached,
+        deps = {self._state_in.ticket(), self._plan_in.ticket(), self.time_ticket()}
+        self._targets_out = self.DeclareVectorOutputPort(
+            "targets", NTARGETS, self._calc_targets, prerequisites_of_calc=deps
         )
+        cached = {self._targets_out.cache_entry().ticket()}
         self.DeclareVectorOutputPort(
             "task_targets",
             20,
-            lambda c, o: o.SetFromVector(self._cache.Eval(c).r[:20]),
+            lambda c, o: o.SetFromVector(self._targets_out.Eval(c)[:20]),
             prerequisites_of_calc=cached,
         )
         self.DeclareVectorOutputPort(
             "landing_guard",
             2,
-            lambda c, o: o.SetFromVector(self._cache.Eval(c).r[20:]),
+            lambda c, o: o.SetFromVector(self._targets_out.Eval(c)[20:]),
             prerequisites_of_calc=cached,
         )
 
-    def _calc_targets(self, context: Context, value: AbstractValue) -> None:
-        """The ``targets`` cache entry."""
-        w: TargetsValue = value.get_mutable_value()
-        w.r = self._targets(context, w.plant_context)
+    def _calc_targets(self, context: Context, out: BasicVector) -> None:
+        """The ``targets`` output."""
+        scratch = None
+        if self._gait.lip_point != "hip":  # the COM phase variable needs a plant context
+            scratch = self._scratch.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
+        out.SetFromVector(self._targets(context, scratch))
 
     def phase_state(
-        self, plant_context: Context, xs: np.ndarray, foot_x: float
+        self, plant_context: Context | None, xs: np.ndarray, foot_x: float
     ) -> tuple[float, float]:
         """(x, xdot) of the phase variable in S [m, m/s] at plant state ``xs`` (14): hip
         (paper) or whole-body COM position and velocity, relative to the world x ``foot_x`` [m]
@@ -149,7 +128,7 @@ class SwingTrajectorySource(LeafSystem):
         cd = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
         return c[0] - foot_x, cd[0]
 
-    def _targets(self, context: Context, plant_context: Context) -> np.ndarray:
+    def _targets(self, context: Context, plant_context: Context | None) -> np.ndarray:
         """task_targets (20) followed by landing_guard (2) at the context's inputs and time
         (``plant_context``: scratch, see :meth:`phase_state`)."""
         g = self._gait
