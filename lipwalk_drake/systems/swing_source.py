@@ -8,6 +8,14 @@ LIP's xddot = g x / z0. The slopes dP/dx and d2P/dx2 are output as well, for a c
 tracks y = P - P_des(x(q)) (virtual constraints). With ``swing.retime`` the curves follow the
 re-timed phase sigma = s - delta of the planner (x - delta (X_step - x_start), moving at kappa
 xdot), and their slopes scale with kappa and kappa^2.
+
+As a Drake system: no state; the targets are computed once per context, by the ``targets``
+output port (prerequisites: both inputs and the time; the controller's input, so the loop's
+hot path has no further cache layer), and ``task_targets`` and ``landing_guard`` read that
+port's cached value. The COM phase variable is computed in a scratch plant context of the cache
+entry ``scratch`` (Drake's idiom for per-context temporary storage: prerequisite nothing_ticket,
+no calculation; set to the plant_state input before it is read), so nothing in the system
+object changes after __init__.
 """
 
 from __future__ import annotations
@@ -15,7 +23,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import Context, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
 from lipwalk_drake import model, swing
 from lipwalk_drake.gait import Gait, swing_smooth_from
@@ -60,8 +68,8 @@ class SwingTrajectorySource(LeafSystem):
         landing_guard (2): [dy_sw_des/dx_sw, d2y_sw_des/dx_sw2] [-, 1/m], non-zero only while
             the landing guard holds the swing foot up: its height target then depends on the
             swing foot's own horizontal position x_sw.
-        targets (22): task_targets followed by landing_guard, computed in one Python call
-            (the controller's input; the two ports above share one cache entry).
+        targets (22): task_targets followed by landing_guard (the controller's input); the
+            other two read its cached value.
     """
 
     def __init__(self, plant: MultibodyPlant, gait: Gait) -> None:
@@ -69,55 +77,65 @@ class SwingTrajectorySource(LeafSystem):
         self.set_name("swing_trajectory")
         self._gait = gait
         self._plant = plant
-        self._ctx = plant.CreateDefaultContext()
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._plan_in = self.DeclareVectorInputPort("planner_state", NSTATE)
-        deps = {self._state_in.ticket(), self._plan_in.ticket(), self.time_ticket()}
-        self._cache = self.DeclareCacheEntry(
-            "targets",
+        # Per-context scratch: a plant context for the COM phase variable; never Eval'ed.
+        self._scratch = self.DeclareCacheEntry(
+            "scratch",
             ValueProducer(
-                allocate=AbstractValue.Make(np.zeros(NTARGETS)).Clone,
-                calc=lambda c, o: o.set_value(self._targets(c)),
+                allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
+                calc=lambda context, value: None,
             ),
-            prerequisites_of_calc=deps,
+            prerequisites_of_calc={self.nothing_ticket()},
         )
-        self.DeclareVectorOutputPort(
-            "targets",
-            NTARGETS,
-            lambda c, o: o.SetFromVector(self._targets(c)),
-            prerequisites_of_calc=deps,
+        deps = {self._state_in.ticket(), self._plan_in.ticket(), self.time_ticket()}
+        self._targets_out = self.DeclareVectorOutputPort(
+            "targets", NTARGETS, self._calc_targets, prerequisites_of_calc=deps
         )
+        cached = {self._targets_out.cache_entry().ticket()}
         self.DeclareVectorOutputPort(
             "task_targets",
             20,
-            lambda c, o: o.SetFromVector(self._cache.Eval(c)[:20]),
-            prerequisites_of_calc=deps,
+            lambda c, o: o.SetFromVector(self._targets_out.Eval(c)[:20]),
+            prerequisites_of_calc=cached,
         )
         self.DeclareVectorOutputPort(
             "landing_guard",
             2,
-            lambda c, o: o.SetFromVector(self._cache.Eval(c)[20:]),
-            prerequisites_of_calc=deps,
+            lambda c, o: o.SetFromVector(self._targets_out.Eval(c)[20:]),
+            prerequisites_of_calc=cached,
         )
 
-    def phase_state(self, q: np.ndarray, v: np.ndarray, foot_x: float) -> tuple[float, float]:
-        """(x, xdot) of the phase variable in S: hip (paper) or COM position and velocity."""
+    def _calc_targets(self, context: Context, out: BasicVector) -> None:
+        """The ``targets`` output."""
+        scratch = None
+        if self._gait.lip_point != "hip":  # the COM phase variable needs a plant context
+            scratch = self._scratch.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
+        out.SetFromVector(self._targets(context, scratch))
+
+    def phase_state(
+        self, plant_context: Context | None, xs: np.ndarray, foot_x: float
+    ) -> tuple[float, float]:
+        """(x, xdot) of the phase variable in S [m, m/s] at plant state ``xs`` (14): hip
+        (paper) or whole-body COM position and velocity, relative to the world x ``foot_x`` [m]
+        of the stance foot point. ``plant_context`` (COM only) is scratch: set to ``xs`` here."""
         if self._gait.lip_point == "hip":
-            return q[model.Q_X] - foot_x, v[model.Q_X]
-        plant, ctx = self._plant, self._ctx
-        plant.SetPositions(ctx, q)
-        plant.SetVelocities(ctx, v)
+            return xs[model.Q_X] - foot_x, xs[model.NQ + model.Q_X]
+        plant, ctx = self._plant, plant_context
+        plant.SetPositions(ctx, xs[:7])
+        plant.SetVelocities(ctx, xs[7:])
         c = plant.CalcCenterOfMassPositionInWorld(ctx)
         cd = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
         return c[0] - foot_x, cd[0]
 
-    def _targets(self, context: Context) -> np.ndarray:
-        """task_targets (20) followed by landing_guard (2) at the context's inputs and time."""
+    def _targets(self, context: Context, plant_context: Context | None) -> np.ndarray:
+        """task_targets (20) followed by landing_guard (2) at the context's inputs and time
+        (``plant_context``: scratch, see :meth:`phase_state`)."""
         g = self._gait
         xs = self._state_in.Eval(context)
         # Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
         p = self._plan_in.Eval(context).tolist()
-        x, xd = self.phase_state(xs[:7], xs[7:], p[S["foot_x_W"]])
+        x, xd = self.phase_state(plant_context, xs, p[S["foot_x_W"]])
         xdd = g.g * x / g.z0  # LIP, eq (2)
         kap = 1.0
         if g.retime:
