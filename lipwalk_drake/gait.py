@@ -35,8 +35,8 @@ class Gait:
     X: float  # m, step trigger (eq 11)
     lo: float  # L_des clamps as multiples of X (eq 18)
     hi: float
-    freeze_phase: float
-    replan_energy: float  # J/kg
+    freeze_phase: float | None  # None: never frozen (the paper re-plans every tick)
+    replan_energy: float | None  # J/kg; None: no re-plan after the freeze (nothing frozen)
     replan_phase: float
     switch: str  # "position" | "touchdown"
     touchdown_force: float  # N
@@ -65,7 +65,7 @@ class Gait:
     null_space: bool
     phase_in_jacobian: bool
     height_task: str  # "hip" | "com"
-    friction_limit: float  # |Fx|/Fz limit of the swing scaling, 0 = off
+    friction_limit: float | None  # |Fx|/Fz limit of the swing scaling; None: no limit (paper)
     fz_lookahead: float  # s
     torque_scaling: bool
     scale_vertical: bool
@@ -132,8 +132,8 @@ def resolve(scenario) -> Gait:
         X=X,
         lo=lo,
         hi=hi,
-        freeze_phase=1.0e9 if paper else pl.freeze_phase,
-        replan_energy=1.0e9 if paper else pl.replan_energy,
+        freeze_phase=None if paper else pl.freeze_phase,
+        replan_energy=None if paper else pl.replan_energy,
         replan_phase=pl.replan_phase,
         switch=switch,
         touchdown_force=pl.touchdown_force,
@@ -160,7 +160,7 @@ def resolve(scenario) -> Gait:
         null_space=False if paper else ct.null_space,
         phase_in_jacobian=False if paper else ct.phase_in_jacobian,
         height_task=height_task,
-        friction_limit=0.0 if paper else ct.friction_margin * mu,
+        friction_limit=None if paper or ct.friction_margin <= 0.0 else ct.friction_margin * mu,
         fz_lookahead=0.0 if paper else ct.normal_force_lookahead,
         torque_scaling=False if paper else ct.torque_scaling,
         scale_vertical=ct.scale_vertical,

@@ -246,3 +246,17 @@ def test_a_plan_counting_on_more_friction_than_the_reach_allows_names_the_ratio(
     message = str(err.value)
     assert message.startswith("planner.step_max_ratio")
     assert "0.360 m" in message and "0.278 m" in message and "mu_design" in message
+
+
+def test_off_is_none_not_a_magic_number():
+    """Issue 12 item 7: a completion that is off is None in the resolved gait (the paper
+    re-plans every tick and has no friction limit), not a sentinel such as 1e9 or 0."""
+    from lipwalk_drake.gait import resolve
+
+    paper = resolve(load_scenario(DIAGRAMS / "paper_edes05.yaml", ["controller.mode=paper"]))
+    assert paper.freeze_phase is None and paper.replan_energy is None
+    assert paper.friction_limit is None
+    off = resolve(load_scenario(DIAGRAMS / "paper_edes05.yaml", ["controller.friction_margin=0"]))
+    assert off.friction_limit is None
+    on = resolve(load_scenario(DIAGRAMS / "paper_edes05.yaml"))
+    assert on.freeze_phase == 0.3 and on.friction_limit == pytest.approx(0.92 * 0.4)

@@ -346,7 +346,7 @@ class TaskSpaceController(LeafSystem):
         g = self._g
         if g.torque_scaling and max(map(abs, ta[:4].tolist())) > self._lim:
             return True
-        if g.friction_limit > 0.0:
+        if g.friction_limit is not None:
             fz = min(la[1], fz_meas)
             return abs(la[0]) > g.friction_limit * fz
         return False
@@ -431,7 +431,7 @@ class TaskSpaceController(LeafSystem):
                     tb4 + [-b for b in tb4],
                 ),
             )
-        if g.friction_limit > 0.0:
+        if g.friction_limit is not None:
             mu = g.friction_limit
             # The rigid pinned model cannot foresee the contact's own vertical oscillation
             # after touchdown, so the measured normal force also bounds the cone.

@@ -302,13 +302,17 @@ class LipFootPlacementPlanner(LeafSystem):
         x_start = s[S["x_start_S"]]
         ph = (x - x_start) / (g.X - x_start) if g.X > x_start else 1.0
         e = lip.orbit_energy(x, xd, g.z0, g.g)
-        if switch or ph < g.freeze_phase:
+        if switch or g.freeze_phase is None or ph < g.freeze_phase:
             t_left = 0.0
             if g.trigger_min_time > 0.0 and s[S["t_touchdown"]] >= 0.0:
                 t_left = g.trigger_min_time - (context.get_time() - s[S["t_touchdown"]])
             s[S["X_step"]], s[S["L_des"]] = plan_step(e, x, e_target, g, xd, t_left)
             s[S["E_plan"]] = e
-        elif ph < g.replan_phase and abs(e - s[S["E_plan"]]) > g.replan_energy:
+        elif (
+            g.replan_energy is not None
+            and ph < g.replan_phase
+            and abs(e - s[S["E_plan"]]) > g.replan_energy
+        ):
             # A disturbance (a push) changed the energy after the freeze: re-plan L_des for the
             # same trigger.
             b = 2.0 * g.z0 / g.g * (e - e_target) + X_step * X_step
