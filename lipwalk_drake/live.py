@@ -168,10 +168,10 @@ def check_live_arguments(
     need(0 < push_duration < math.inf, "push_duration", push_duration, "must be > 0 s, finite")
     steps = push_duration / period
     need(
-        abs(steps - round(steps)) <= 1e-6,
+        round(steps) >= 1 and abs(steps - round(steps)) <= 1e-6,
         "push_duration",
         push_duration,
-        f"a whole number of poll periods ({period:g} s): the push starts and ends at a poll",
+        f"a whole number (>= 1) of poll periods ({period:g} s): the push starts and ends at a poll",
     )
     need(0 < keep_log < math.inf, "keep_log", keep_log, "must be > 0 s, finite")
     if duration is not None:

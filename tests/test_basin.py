@@ -328,12 +328,12 @@ def fake_map(monkeypatch):
     return solved
 
 
-def _run(tmp_path, phases, **kw):
+def _run(tmp_path, phases, overrides=(), magnitudes=(0.0, 100.0), **kw):
     from lipwalk_drake.analysis.basin_map import run_map
     from lipwalk_drake.scenario import load_scenario
 
-    sc = load_scenario("paper_edes05")
-    return run_map([sc], [0.0, 100.0], phases, ["forward"], tmp_path, progress=False, **kw)
+    sc = load_scenario("paper_edes05", list(overrides))
+    return run_map([sc], list(magnitudes), phases, ["forward"], tmp_path, progress=False, **kw)
 
 
 def _data_lines(path) -> list[str]:
@@ -505,3 +505,44 @@ def test_a_max_row_at_the_cap_is_written_and_drawn_as_a_lower_bound(tmp_path, fa
     assert [t.get_text() for t in ax.texts] == ["\u2265 600 N"]
     assert ax.texts[0].xy == (0.0, 600.0)
     assert "at the search's cap (a lower bound)" in ax.get_legend_handles_labels()[1]
+
+
+def test_a_changed_setting_solves_the_columns_again(tmp_path, fake_map):
+    """The rows depend on the whole scenario and the solve's settings, not only on E_des, mu
+    and the push duration: a --set that changes the torque limit, the mesh or the time before
+    the push must not reuse rows solved under the old ones."""
+    from lipwalk_drake.analysis.basin_model import Discretization
+
+    _run(tmp_path, [0.0])
+    fake_map.clear()
+    _run(tmp_path, [0.0], ["controller.torque_limit=120"])
+    assert fake_map == [2.0]
+    fake_map.clear()
+    _run(tmp_path, [0.0], disc=Discretization(n_push=3))
+    assert fake_map == [2.0]
+    fake_map.clear()
+    _run(tmp_path, [0.0], after=2.5)
+    assert fake_map == [2.0]
+    fake_map.clear()
+    _run(tmp_path, [0.0])  # the first settings: still there, not solved again
+    assert fake_map == []
+
+
+def test_a_column_solved_again_leaves_its_old_rows_out_of_the_file_first(
+    tmp_path, fake_map, monkeypatch
+):
+    """A kill while a column is solved again must not leave its old rows beside new ones (the
+    union could look complete and be kept for good)."""
+    from lipwalk_drake.analysis import basin_map as bmap
+
+    _run(tmp_path, [0.0, 0.5])  # both columns complete for magnitudes 0 and 100
+    path = tmp_path / "basin.csv"
+
+    def killed(*a, **k):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(bmap, "_column", killed)
+    with pytest.raises(KeyboardInterrupt):
+        _run(tmp_path, [0.0, 0.5], magnitudes=(0.0, 100.0, 200.0))  # phase 0 is incomplete
+    phases = [float(r["phase"]) for r in bmap.read_rows(path)]
+    assert phases == [0.5, 0.5, 0.5]  # phase 0's old rows are gone, phase 0.5's kept

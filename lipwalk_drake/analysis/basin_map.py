@@ -55,9 +55,11 @@ __all__ = [
 #: [-]; duration, onset, t_post, t_step2, t_step3, wall_time [s]; step2, step3, landing_gap
 #: [m]; magnitude [N]; q_err, drift [rad]; cone_excess, knot_cone_excess [N]; impacts 1 rigid
 #: impacts / 0 soft landings; at_cap 1 when a max row's magnitude is the search's cap
-#: (:data:`.basin.PUSH_MAX`: the edge is at least that), else 0; guess, mesh: text.
+#: (:data:`.basin.PUSH_MAX`: the edge is at least that), else 0; guess, mesh: text; settings:
+#: a hash of the scenario as run and the solve's settings (:func:`_settings`; resume key).
 COLUMNS = (
-    "scenario", "e_des", "e_target", "mu", "duration", "impacts", "direction", "phase", "onset",
+    "scenario", "settings", "e_des", "e_target", "mu", "duration", "impacts", "direction",
+    "phase", "onset",
     "kind", "magnitude", "at_cap", "status", "e_end", "t_post", "t_step2", "t_step3", "step2",
     "step3", "friction_use", "torque_use", "q_err", "landing_gap", "cone_excess", "mu_needed",
     "knot_cone_excess", "drift", "guess", "mesh", "wall_time",
@@ -190,11 +192,24 @@ def _ref_path(out: Path, sc, after: float) -> Path:
     return out / f"ref_{sc.name}_{h}.npz"
 
 
+def _settings(sc, after: float, disc, bound: bool, solvers) -> str:
+    """A hash of everything else a column's rows depend on: the whole scenario as run (its
+    overrides included: torque limit, fall criteria, mu_design, ...), the time after which the
+    pushed step is taken, the mesh, whether the largest push is searched, the solvers, the
+    energy tolerance and the push cap (a changed setting solves the column again)."""
+    from lipwalk_drake.scenario import dump_scenario
+
+    text = (
+        f"{dump_scenario(sc)}|{after!r}|{disc!r}|{bound}|{tuple(solvers)}|{ENERGY_TOL}|{PUSH_MAX}"
+    )
+    return hashlib.sha1(text.encode()).hexdigest()[:10]
+
+
 def _key(r: dict) -> tuple:
     """A phase column: scenario, landing model, direction, phase, and the settings its rows
-    depend on (E_des, mu, push duration), numbers as canonical text whether ``r`` holds them
-    as numbers or as read from the CSV (rows of older CSVs without the settings match nothing
-    and are solved again)."""
+    depend on (E_des, mu, push duration and the hash of :func:`_settings`), numbers as
+    canonical text whether ``r`` holds them as numbers or as read from the CSV (rows of older
+    CSVs without the settings match nothing and are solved again)."""
 
     def setting(c: str) -> str | None:
         v = r.get(c)
@@ -203,6 +218,7 @@ def _key(r: dict) -> tuple:
     return (
         str(r["scenario"]), int(float(r["impacts"])), str(r["direction"]),
         fmt(round(float(r["phase"]), 9)), setting("e_des"), setting("mu"), setting("duration"),
+        str(r.get("settings") or "") or None,
     )  # fmt: skip
 
 
@@ -242,12 +258,14 @@ def run_map(
         return need <= ok and (not bound or any(r["kind"] == "max" for r in rs))
 
     rows: list[dict] = []  # this call's rows: kept as read, new ones as solved
+    new: list[dict] = []  # the rows solved by this call
     write_csv(path, old, COLUMNS)  # the header of this version (an older CSV may lack columns)
     for sc in scenarios:
         lim = limits_for(sc, impacts)
         arrays = reference_arrays(sc, after, _ref_path(out, sc, after))
         t0, t1 = pushed_step(arrays, after)
-        settings = {"e_des": float(sc.planner.e_des), "mu": lim.mu, "duration": duration}
+        settings = {"e_des": float(sc.planner.e_des), "mu": lim.mu, "duration": duration,
+                    "settings": _settings(sc, after, disc, bound, solvers)}  # fmt: skip
         for direction in directions:
             sign = DIRECTIONS[direction]
             before: dict[float, object] = {}  # the previous phase's motions, by magnitude
@@ -258,15 +276,21 @@ def run_map(
                     rows += kept[k]
                     before = {}
                     continue
-                kept.pop(k, None)
+                if kept.pop(k, None) is not None:
+                    # Solved again: its old rows leave the file first, so a kill during the new
+                    # solve cannot leave old and new rows of one column side by side.
+                    write_csv(path, [r for rs in kept.values() for r in rs] + new, COLUMNS)
                 onset = t0 + float(phase) * (t1 - t0)
                 pre = prepush_state(arrays, onset)
                 recs = _column(pre, arrays, sorted(need), sign, duration, lim, disc, before,
                                solvers, energy_target(sc))  # fmt: skip
                 best = None
                 for mag, rec in recs.items():
-                    rows.append(_row(sc, lim, duration, direction, phase, pre.t, "grid", rec))
-                    append_csv(path, rows[-1], COLUMNS)
+                    row = _row(sc, lim, duration, direction, phase, pre.t, "grid", rec)
+                    row["settings"] = settings["settings"]
+                    rows.append(row)
+                    new.append(row)
+                    append_csv(path, row, COLUMNS)
                     best = rec if rec.recovered else best
                     if progress:
                         print(
@@ -277,8 +301,11 @@ def run_map(
                 before = {m: r.motion for m, r in recs.items() if r.recovered}
                 if bound and best is not None:
                     rec = _bound(pre, sign, duration, lim, disc, best, arrays, solvers)
-                    rows.append(_row(sc, lim, duration, direction, phase, pre.t, "max", rec))
-                    append_csv(path, rows[-1], COLUMNS)
+                    row = _row(sc, lim, duration, direction, phase, pre.t, "max", rec)
+                    row["settings"] = settings["settings"]
+                    rows.append(row)
+                    new.append(row)
+                    append_csv(path, row, COLUMNS)
                     if progress:
                         print(f"  max {rec.push:.0f} N ({rec.wall_time:.1f} s)", file=sys.stderr)
     done = {_key(r) for r in rows}
@@ -428,7 +455,7 @@ def plot_map(
 
 
 #: Text columns of a basin CSV (the others are numbers).
-TEXT_COLUMNS = ("scenario", "direction", "kind", "status", "guess", "mesh")
+TEXT_COLUMNS = ("scenario", "settings", "direction", "kind", "status", "guess", "mesh")
 
 
 def _numbers(r: dict) -> dict:
