@@ -394,17 +394,43 @@ def test_a_kill_while_the_csv_is_rewritten_leaves_it_as_it_was(tmp_path, fake_ma
     assert [p.name for p in tmp_path.iterdir() if p.name.startswith(".")] == []  # no temp file
 
 
-def test_a_row_appended_after_a_cut_line_starts_a_line_of_its_own(tmp_path):
+def test_a_row_appended_after_a_cut_line_replaces_it(tmp_path):
     """analysis.table (the basin's CSV I/O): a kill mid-append leaves a line without its
-    newline; the next row must not be glued onto it, and reading leaves the cut row out."""
+    newline; the next append removes it (the new row is not glued onto it), and reading
+    leaves it out even when the cut is inside the last field (the right number of fields)."""
     from lipwalk_drake.analysis.table import append_csv, read_table
 
     path = tmp_path / "t.csv"
     append_csv(path, {"a": 1, "b": 2.5, "c": "x"}, ("a", "b", "c"))
     path.write_text(path.read_text() + "3,0.")  # cut in the middle of the second row
     append_csv(path, {"a": 4, "b": 0.25, "c": "y"}, ("a", "b", "c"))
-    assert path.read_text() == "a,b,c\n1,2.5,x\n3,0.\n4,0.25,y\n"
+    assert path.read_text() == "a,b,c\n1,2.5,x\n4,0.25,y\n"
     assert read_table(path) == [{"a": "1", "b": "2.5", "c": "x"}, {"a": "4", "b": "0.25", "c": "y"}]
+    path.write_text(path.read_text() + "5,0.125,zz")  # cut inside its last field ("zzz")
+    assert read_table(path) == [{"a": "1", "b": "2.5", "c": "x"}, {"a": "4", "b": "0.25", "c": "y"}]
+    append_csv(path, {"a": 6, "b": 1.0, "c": "w"}, ("a", "b", "c"))
+    assert path.read_text() == "a,b,c\n1,2.5,x\n4,0.25,y\n6,1.0,w\n"
+
+
+def test_an_interrupted_atomic_rewrite_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):
+    """files.write_atomic (under table.write_csv): interrupted at the rename, the file is the
+    old one, whole, and the temporary file is removed."""
+    import os
+
+    from lipwalk_drake.analysis.table import write_csv
+
+    path = tmp_path / "t.csv"
+    write_csv(path, [{"a": 1}], ("a",))
+    before = path.read_text()
+
+    def killed(src, dst):
+        raise KeyboardInterrupt
+
+    monkeypatch.setattr(os, "replace", killed)
+    with pytest.raises(KeyboardInterrupt):
+        write_csv(path, [{"a": 2}, {"a": 3}], ("a",))
+    assert path.read_text() == before == "a\n1\n"
+    assert [p.name for p in tmp_path.iterdir()] == ["t.csv"]
 
 
 def _map_row(phase, magnitude, status, impacts, kind="grid", **kw):

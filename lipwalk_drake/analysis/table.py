@@ -31,12 +31,21 @@ def fmt(value: object) -> str:
 
 
 def read_table(path: Path) -> list[dict[str, str]]:
-    """Rows of a CSV as dicts of strings ([] when the file does not exist). A row with fewer
-    or more fields than the header (cut short by a kill while it was appended) is left out."""
+    """Rows of a CSV as dicts of strings ([] when the file does not exist). A row cut short by
+    a kill while it was appended is left out: a last line without its newline (even one cut
+    inside its last field, which has the right number of fields), and any row with fewer or
+    more fields than the header."""
     if not path.is_file():
         return []
     with path.open(newline="") as f:
-        return [r for r in csv.DictReader(f) if None not in r and None not in r.values()]
+        text = f.read()
+    if text and not text.endswith("\n"):
+        text = text[: text.rfind("\n") + 1]
+    return [
+        r
+        for r in csv.DictReader(io.StringIO(text, newline=""))
+        if None not in r and None not in r.values()
+    ]
 
 
 def write_csv(path: Path, rows: Sequence[dict], columns: Sequence[str]) -> None:
@@ -51,19 +60,20 @@ def write_csv(path: Path, rows: Sequence[dict], columns: Sequence[str]) -> None:
 
 
 def append_csv(path: Path, row: dict, columns: Sequence[str]) -> None:
-    """Append one row (writing the header first into a new or empty file) and flush. After a
-    last line cut short (no newline at the end of the file) the row starts a line of its own."""
-    new = not path.is_file() or path.stat().st_size == 0
-    if not new:
-        with path.open("rb") as f:
+    """Append one row (writing the header first into a new or empty file) and flush. A last
+    line cut short by a kill (no newline at the end of the file) is removed first: the file
+    is truncated back to its last newline, so a cut row can never pass for a whole one."""
+    if path.is_file() and path.stat().st_size > 0:
+        with path.open("r+b") as f:
             f.seek(-1, 2)
-            cut = f.read(1) not in (b"\n", b"\r")
+            if f.read(1) != b"\n":
+                f.seek(0)
+                f.truncate(f.read().rfind(b"\n") + 1)
+    new = not path.is_file() or path.stat().st_size == 0
     with path.open("a", newline="") as f:
         w = csv.DictWriter(f, fieldnames=list(columns), lineterminator="\n")
         if new:
             w.writeheader()
-        elif cut:
-            f.write("\n")
         w.writerow({c: fmt(row.get(c, "")) for c in columns})
         f.flush()
 
