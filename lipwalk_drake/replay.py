@@ -28,6 +28,7 @@ Opening a written replay: :func:`open_replay` (the default browser, ``lipwalk re
 from __future__ import annotations
 
 import math
+import os
 from collections.abc import Callable
 from pathlib import Path
 from typing import BinaryIO
@@ -323,6 +324,10 @@ def open_replay(html: Path, opener: Callable[[str], bool] | None = None) -> bool
         return False
 
 
+#: Host names a served replay answers to (the server binds to 127.0.0.1 only).
+_LOOPBACK_HOSTS = ("localhost", "127.0.0.1", "[::1]")
+
+
 def serve_replay(
     html: Path,
     port: int = 0,
@@ -350,6 +355,12 @@ def serve_replay(
 
     class _RunFolder(http.server.SimpleHTTPRequestHandler):
         def send_head(self) -> BinaryIO | None:  # the file to send, or None: answered here
+            host = (self.headers.get("Host") or "").rsplit(":", 1)[0] if self.headers else ""
+            if host.lower() not in _LOOPBACK_HOSTS:
+                # Only pages of this machine's own names: a page of another site that makes
+                # its name point here (DNS rebinding) may not read the run folder.
+                self.send_error(421, "served to localhost only")
+                return None
             if self.path.split("?", 1)[0].split("#", 1)[0] in ("", "/"):
                 self.send_response(302)
                 self.send_header("Location", f"/{html.name}")
@@ -360,7 +371,18 @@ def serve_replay(
             if not (path.is_file() and path.is_relative_to(root)):
                 self.send_error(404, "not a file of this run's folder")
                 return None
-            return super().send_head()
+            try:  # the checked path itself (no second lookup; a link swapped in is refused)
+                f = os.fdopen(os.open(path, os.O_RDONLY | getattr(os, "O_NOFOLLOW", 0)), "rb")
+            except OSError:
+                self.send_error(404, "not a file of this run's folder")
+                return None
+            fs = os.fstat(f.fileno())
+            self.send_response(200)
+            self.send_header("Content-type", self.guess_type(str(path)))
+            self.send_header("Content-Length", str(fs.st_size))
+            self.send_header("Last-Modified", self.date_time_string(fs.st_mtime))
+            self.end_headers()
+            return f
 
         def log_message(self, format: str, *args: object) -> None:  # noqa: A002
             pass  # no line per request

@@ -199,9 +199,10 @@ def test_serve_replay_serves_the_run_folder_only(tmp_path):
     port = servers[0].server_address[1]
     base = f"http://localhost:{port}"
 
-    def status(path: str) -> int:
+    def status(path: str, host: str | None = None) -> int:
         conn = http.client.HTTPConnection("127.0.0.1", port, timeout=10)
-        conn.request("GET", path)  # sent as written: no client-side normalization
+        headers = {"Host": host} if host else {}
+        conn.request("GET", path, headers=headers)  # sent as written: no normalization
         code = conn.getresponse().status
         conn.close()
         return code
@@ -214,6 +215,9 @@ def test_serve_replay_serves_the_run_folder_only(tmp_path):
             assert page.read() == b"<svg/>"
         for path in ("/figures/", "/figures", "/link.txt", "/../secret.txt", "/%2e%2e/secret.txt"):
             assert status(path) == 404, path
+        # A page of another site that points its name here (DNS rebinding) is refused.
+        assert status("/replay.html", f"evil.example:{port}") == 421
+        assert status("/replay.html", f"127.0.0.1:{port}") == 200
         with pytest.raises(urllib.error.HTTPError):
             urllib.request.urlopen(f"{base}/link.txt", timeout=10)
     finally:
