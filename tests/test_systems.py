@@ -441,3 +441,16 @@ def test_controller_update_keeps_the_last_two_force_samples(plant):
     forces.FixValue(ctx, f2)
     x2 = ctrl.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector()
     np.testing.assert_array_equal(x2, np.concatenate([f1, f2]))
+
+
+def test_qp_feasibility_without_a_friction_limit(plant):
+    """controller.friction_margin 0 (no friction limit: None in the gait) with the QP
+    feasibility: at rest with zero task error the command is feasible as it is (flag 1) and
+    the stance foot carries m_total g, as with the limit on."""
+    g = _gait("completed", "controller.feasibility=qp", "controller.friction_margin=0")
+    assert g.friction_limit is None
+    ctrl, ctx = _controller(plant, g, *_static_case(g, 0.15, 0.3, "com"))
+    diag = ctrl.GetOutputPort("diagnostics").Eval(ctx)
+    assert diag[0] == 1.0
+    assert diag[2] == pytest.approx(M_TOTAL * G, rel=1e-9)
+    assert np.all(np.isfinite(ctrl.GetOutputPort("actuation").Eval(ctx)))

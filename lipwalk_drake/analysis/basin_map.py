@@ -183,13 +183,18 @@ def _row(sc, lim, duration, direction, phase, onset, kind, rec) -> dict:
     }
 
 
-def _ref_path(out: Path, sc, after: float) -> Path:
-    """The reference walk's cache: named by the scenario as run (its overrides included) and
-    the time after which the pushed step is taken, so a changed scenario is walked again."""
+def _digest(sc, *parts: object) -> str:
+    """A short hash of the scenario as run (its overrides included) and ``parts``."""
     from lipwalk_drake.scenario import dump_scenario
 
-    h = hashlib.sha1(f"{dump_scenario(sc)}|{after!r}".encode()).hexdigest()[:10]
-    return out / f"ref_{sc.name}_{h}.npz"
+    text = "|".join([dump_scenario(sc), *(repr(p) for p in parts)])
+    return hashlib.sha1(text.encode()).hexdigest()[:10]
+
+
+def _ref_path(out: Path, sc, after: float) -> Path:
+    """The reference walk's cache: named by the scenario as run and the time after which the
+    pushed step is taken, so a changed scenario is walked again."""
+    return out / f"ref_{sc.name}_{_digest(sc, after)}.npz"
 
 
 def _settings(sc, after: float, disc, bound: bool, solvers) -> str:
@@ -197,12 +202,7 @@ def _settings(sc, after: float, disc, bound: bool, solvers) -> str:
     overrides included: torque limit, fall criteria, mu_design, ...), the time after which the
     pushed step is taken, the mesh, whether the largest push is searched, the solvers, the
     energy tolerance and the push cap (a changed setting solves the column again)."""
-    from lipwalk_drake.scenario import dump_scenario
-
-    text = (
-        f"{dump_scenario(sc)}|{after!r}|{disc!r}|{bound}|{tuple(solvers)}|{ENERGY_TOL}|{PUSH_MAX}"
-    )
-    return hashlib.sha1(text.encode()).hexdigest()[:10]
+    return _digest(sc, after, disc, bound, tuple(solvers), ENERGY_TOL, PUSH_MAX)
 
 
 def _key(r: dict) -> tuple:

@@ -360,7 +360,7 @@ class TaskSpaceController(LeafSystem):
         if not in_transfer:
             rows, rhs = [], []
             mu = g.friction_limit
-            if mu > 0.0:
+            if mu is not None:
                 fz, fzB = lc[1], lB[1]
                 if fz_meas < fz:
                     fz, fzB = fz_meas, np.zeros(4)
