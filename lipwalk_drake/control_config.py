@@ -29,18 +29,17 @@ class PlannerConfig:
     # Height y0 of the hip LIP [m] and the hip-height target H of eq (20). The paper uses 0.75 m.
     height: float = 0.75
     # Minimum step period T_min [s] of eq (12). 0.25 s: a 0.8 m leg swings through its natural
-    # pendulum half-period (pi*sqrt(0.4/9.81) ~ 0.63 s) about 2.5x as fast under 150 N*m, and
-    # E_max(X = 0.15 m, T_min, 0.75 m) = 0.67 J/kg then admits the paper's E_des = 0.5
-    # (T_min = 0.3 s would give E_max = 0.45 < 0.5).
+    # pendulum half-period (pi*sqrt(0.4/9.81) ~ 0.63 s) about 2.5x as fast under 150 N*m; the
+    # E_max it gives (0.67 J/kg for the hip LIP at X = 0.15 m) admits the paper's E_des = 0.5.
     t_min: float = 0.25
     # Friction the plan counts on [-]: the planner's trigger X (eq 11), its clamps (eq 18), the
     # E_max of eq 12 and the controller's friction limit use mu_plan = min(contact.mu, mu_design).
     # Friction bounds a step (eq 10: |x| < mu y0), it does not set its length: above mu_design
     # the step is set by the swing leg's reach and time, and a floor with more friction leaves
-    # the gait as it is and only adds margin (|Fx|/(mu Fz) falls as mu_design / mu). 0.4: the mu
-    # the trigger ratios, clamps and gains below were designed and validated at (at 0.45 and
-    # 0.35 without this bound, 3 of the 8 paper cases walk; the longest step 1.6 X of the paper's
-    # planner leaves the leg's 0.278 m reach at mu = 0.46). Below 0.4 the steps shrink with mu.
+    # the gait as it is and only adds margin (|Fx|/(mu Fz) falls as mu_design / mu). 0.4: the
+    # longest step of the paper's planner, 1.6 X = 0.8 mu y0, is the leg's 0.278 m reach ahead
+    # of the hip at mu ~ 0.46, so 0.4 keeps it inside with margin. Below 0.4 the steps shrink
+    # with mu.
     mu_design: float = 0.4
     # Step trigger X = trigger_ratio * mu_plan * y0 [m] (eq 11; the paper's ratio is 0.5). Used
     # with lip_point = "hip" (the paper's planner).
@@ -62,18 +61,19 @@ class PlannerConfig:
     # Step trigger of the COM LIP, X = ratio * mu_plan * z0 [m] [paper: 0.5 * mu * y0], the ratio
     # scheduled linearly on the scenario's energy target max(e_des, e_floor): from
     # com_trigger_ratio_slow at e_floor to com_trigger_ratio at trigger_schedule_energy and
-    # above (fixed for a run: a change of the desired_orbit_energy input keeps X). A slower
-    # cadence than the paper's gives the swing leg 0.35-0.6 s per step, so its accelerations and
-    # their friction load stay moderate. Fast gaits (0.8: X = 0.195 m) need the time; slow gaits
-    # have little swing reaction to offset the LIP's own ratio L/z0 at touchdown, so a shorter
-    # step (0.75: X = 0.183 m, ratio 0.30) keeps the landing foot from sliding.
+    # above (fixed for a run: a change of the desired_orbit_energy input keeps X). A longer
+    # stance than the paper's gives the swing leg 0.35-0.6 s per step, so its accelerations and
+    # their friction load stay moderate: the swing foot's peak acceleration grows as 1/T^2.
+    # Fast gaits (0.8: X = 0.195 m) need the time; slow gaits have little swing reaction to
+    # offset the LIP's own touchdown ratio L/z0, so a shorter step (0.75: X = 0.183 m, L/z0 =
+    # 0.30 < mu_plan) keeps the landing foot inside the cone.
     com_trigger_ratio: float = 0.8
     com_trigger_ratio_slow: float = 0.75
     trigger_schedule_energy: float = 0.5
     # Clamps of L_des for the COM LIP, multiples of X [0.6, 1.6]. 1.1 X = 0.215 m keeps the
-    # touchdown LIP friction ratio L/z0 = 0.35 under mu = 0.4 (the touchdown impact adds to it;
-    # 1.15 X slid) and the foot inside the leg's reach (0.278 m ahead of the hip, whose COM is
-    # ~4 cm ahead).
+    # touchdown LIP friction ratio L/z0 = 0.35 under mu_plan = 0.4, with ~12 % left for the
+    # touchdown impact, and the foot inside the leg's reach (0.278 m ahead of the hip, whose
+    # COM is ~4 cm ahead).
     com_step_min_ratio: float = 0.6
     com_step_max_ratio: float = 1.10
     # Floor on the planner's own energy target [J/kg] [0]: the planner tracks
@@ -85,22 +85,24 @@ class PlannerConfig:
     # transient, and the swing foot's goal no longer moves in the last part of its swing.
     freeze_phase: float = 0.3
     # After the freeze, L_des is re-planned only if the orbit energy moves by more than this
-    # [J/kg] from the value it was planned with [paper: always re-planned]. 0.05: ~5x the
-    # estimate's within-stance drift, while a 100 N x 0.1 s push changes it by ~0.2-0.4.
+    # [J/kg] from the value it was planned with [paper: always re-planned]. 0.05: ~5x the LIP
+    # estimate's within-stance drift (the legs' mass makes the orbit energy drift), while a
+    # 100 N x 0.1 s push changes it by ~0.2-0.4.
     replan_energy: float = 0.05
     # ... and only before this phase: a goal moved late in the swing asks for accelerations the
     # friction cone cannot give (0.7: the last 30 % of the swing keeps its goal).
     replan_phase: float = 0.7
     # Move the step trigger closer (down to trigger_min_ratio * X) when even the longest step
     # cannot bring the energy down to the target [False]: eq (6) removes
-    # g/(2 z0) (X^2 - L^2), so with L limited by friction only an earlier step removes more
-    # energy after a forward push. Decided with L_des, up to freeze_phase.
+    # g/(2 z0) (L^2 - X^2), so with L limited by friction and reach only an earlier step removes
+    # more energy after a forward push. Decided with L_des, up to freeze_phase.
     adaptive_trigger: bool = True
-    # Closest trigger, as a multiple of X [1]. 0.6: the swing still has ~0.25 s to reach.
+    # Closest trigger, as a multiple of X [1]. 0.6: at the fastest gait the swing still has
+    # ~T_min = 0.25 s to reach its foothold.
     trigger_min_ratio: float = 0.6
     # ... and never so close that the stance would last less than this [s] (0: no bound); the
-    # LIP's closed-form solution gives where the point gets in that time. Off: 0.3 s fell after
-    # the forward push at E_des = 0.5 (the energy then came down too slowly).
+    # LIP's closed-form solution gives where the point gets in that time. Off: after a forward
+    # push an earlier step is the only way energy comes down (docs/tuning.md).
     trigger_min_time: float = 0.0
     # When the stance switches ["position": when the LIP point reaches X]. "touchdown": when the
     # swing foot's normal force passes touchdown_force once the LIP point is past
@@ -112,6 +114,7 @@ class PlannerConfig:
     touchdown_force: float = 50.0
     # Touchdown is accepted only once x >= touchdown_min_ratio * X (a scuff at lift-off must not
     # switch the stance, and an early landing would shorten the step the planner counted on).
+    # 0.9: a landing up to 10 % of X (~2 cm) early changes the next orbit energy by < 0.03 J/kg.
     touchdown_min_ratio: float = 0.9
 
 
@@ -121,8 +124,8 @@ class SwingConfig:
 
     # Maximum swing-foot clearance h [m] (eq 23). 0.03 m: clears the ground (flat floor, 2 mm
     # contact penetration) with margin while keeping the swing leg's vertical accelerations,
-    # and their share of the stance foot's friction load, low (0.04 m slipped after pushes).
-    # (Table 2 starts the swing foot 0.04 m high.)
+    # (16 h s^2 (1-s)^2: peak 32 h / T^2), and their share of the stance foot's friction load,
+    # low. (Table 2 starts the swing foot 0.04 m high.)
     clearance: float = 0.03
     # ["paper"]: eqs (27)(28) as printed, two sine pieces in x_hip. "smooth": one curve over
     # the whole stance in the phase s = (x + L')/(L' + X), horizontal 3s^2 - 2s^3 from where
@@ -135,14 +138,13 @@ class SwingConfig:
     landing_depth: float = 0.0
     # The smooth target reaches the ground descending at press_slope metres per metre of
     # LIP-point travel and keeps descending beyond s = 1 until touchdown [0: tangent landing,
-    # then hold]. 0.15: a 0.1-0.15 m/s vertical landing speed, so the foot lands at s ~ 1
-    # despite small tracking errors, yet gently enough (0.3 m/s slid the landing foot by 3-4 mm
-    # in its first 30 ms).
+    # then hold]. 0.15: a 0.1-0.15 m/s vertical landing speed at 0.7-1 m/s of COM speed, so the
+    # foot lands at s ~ 1 despite ~1 cm tracking errors (1 cm / 0.12 m/s = 80 ms late at worst)
+    # with an impact impulse (38.9 kg x 0.12 m/s ~ 5 N s) the stance leg absorbs.
     press_slope: float = 0.15
     # If > 0, the descent slope is instead press_speed / xdot_X per stance [m/s], xdot_X the
     # LIP's speed at the trigger (eqs 3, 4), so the vertical landing speed is the same at every
-    # walking speed [0: fixed press_slope]. Off: 0.10-0.13 m/s slid more after a forward push
-    # at E_des = 0.5 than the fixed slope.
+    # walking speed [0: fixed press_slope]. Off (measured in docs/tuning.md).
     press_speed: float = 0.0
     # Weight-transfer time after touchdown [s] [0]: the new swing foot is held where it is for
     # this long while the new stance leg takes the load. 30 ms: ~1/3 of the contact period
@@ -150,23 +152,22 @@ class SwingConfig:
     weight_transfer: float = 0.03
     # ... and beyond it, up to weight_transfer_max [s], until the new stance foot's measured
     # normal force is back above transfer_min_force [N] [0: a fixed weight_transfer]. A hard
-    # landing (after the forward push at E_des = 0.5, hydroelastic: 1068 N) rebounds to ~44 N
-    # about 30 ms later; a swing started in that dip slid the barely loaded stance foot
-    # (|Fx|/Fz = mu). 100 N: ~1/4 of the weight (150 and 200 N still slid in that case; 80 and
-    # 120 N pass all cases). 80 ms: less than one contact period past the landing.
+    # landing rebounds (the contact is a spring: the load dips ~30 ms after the impact), and a
+    # swing started in that dip loads a barely loaded stance foot past its cone. 100 N: ~1/4 of
+    # the 382 N weight, so the foot's cone mu Fz covers the swing's start-up reaction. 80 ms:
+    # less than one contact period (88 ms) past the landing.
     transfer_min_force: float = 100.0
     weight_transfer_max: float = 0.08
     # ... the normal force taken as extrapolated this far ahead along its last change [s] [0:
     # the measured value], so a force passing 100 N on its way down into the rebound's dip does
-    # not end the transfer. Off: after an 80 N forward push at E_des = 0.5 (171 N falling 25
-    # N/ms, to 67 N) 5-20 ms fixed the sliding there, but 110 N then slid 6.1 mm and 10-20 ms
-    # made 90 N slide.
+    # not end the transfer. Off (measured in docs/tuning.md).
     transfer_force_horizon: float = 0.0
     # Landing guard [0: off]: while the swing foot's own horizontal progress sigma toward
     # X + L_des is past guard_start, it may not come below guard_height (1 - sigma) /
     # (1 - guard_start) [m]. A foot slowed down by the friction scaling then lands where it was
-    # sent, with little horizontal speed, instead of scuffing down short (which slid the new
-    # stance foot several cm after pushes). 1 cm over the last 20 % of the swing.
+    # sent, with little horizontal speed, instead of scuffing down short. 1 cm over the last
+    # 20 % of the swing (~4 cm): five times the 2 mm contact penetration, a third of the
+    # clearance, so the guard never lifts a foot that is on time.
     guard_height: float = 0.01
     guard_start: float = 0.8
     # Re-time the swing against the foot's actual progress [False: the swing curve's phase is
@@ -175,11 +176,9 @@ class SwingConfig:
     # retime_lag) / retime_span clamped to [0, 1], lag the swing foot's horizontal shortfall
     # behind the curve at sigma [m], and a touchdown counts once x - delta (L' + X_step), not
     # x, is past touchdown_min_ratio X_step. A foot held back (by the friction scaling, the
-    # weight transfer) is then not asked to catch up: after the forward push at E_des = 0.5 it
-    # lagged 18 cm and its catch-up at 3 m/s loaded the stance foot past the friction cone
-    # and the torque limit (4.4 mm slip). Only lags beyond 8 cm re-time (a normal step lags
-    # less, so it is unchanged); 4 cm more stop the curve. Sensitive: 0.07 or 0.09 m let the
-    # 90-110 N forward pushes slide or fall again.
+    # weight transfer) is then not asked to catch up at a speed whose reaction the stance foot
+    # cannot carry. 8 cm: the largest lag of an undisturbed step (so steady walking is
+    # unchanged); 4 cm more stop the curve. Sensitive (docs/tuning.md).
     retime: bool = True
     retime_lag: float = 0.08
     retime_span: float = 0.04
@@ -213,16 +212,15 @@ class ControllerConfig:
     # really stays at its modelled height while the swing leg moves.
     height_task: str = "com"
     # Scale the swing part of the commanded acceleration down (closed form, no M^-1) whenever
-    # the predicted stance-foot |Fx| would pass friction_margin * mu * Fz [0: off]. 0.92 (0.37
-    # at mu = 0.4): a margin under mu for model error and the contact's compliance.
+    # the predicted stance-foot |Fx| would pass friction_margin * mu_plan * Fz [0: off].
+    # 0.92 (0.37 at mu = 0.4): 8 % under the cone for the rigid model's error against the
+    # compliant contact (the measured force is one tick old).
     friction_margin: float = 0.92
     # Bound the friction cone of the swing scaling also by the measured normal force
     # extrapolated this far ahead along its last change [s] [0: the last measured value]. The
     # measurement is a tick old and the rigid pinned model cannot foresee the contact's own
-    # rebound after a landing (after the forward push at E_des = 0.5 the normal force fell 15
-    # N/ms, 640 -> 123 N, as the swing began, and the new stance foot slid at |Fx|/Fz = mu).
-    # 2 ms (two ticks); 1 ms let the 110 N forward push slide (|Fx|/Fz = mu), 4 ms the
-    # hydroelastic 100 N and the 110 N ones.
+    # rebound after a landing (the normal force can fall 15 N/ms). 2 ms: two ticks, the age of
+    # the measurement when the command acts.
     normal_force_lookahead: float = 0.002
     # Likewise scale the swing part down whenever a predicted torque would pass torque_limit
     # [False], so the saturation does not distort the posture tasks.
@@ -232,27 +230,21 @@ class ControllerConfig:
     scale_vertical: bool = False
     # When the scaling binds, scale the swing foot's own horizontal acceleration (the foot
     # coasts) instead of the phase-coupled row, which still drags the foot along with the LIP
-    # point at beta = 0 [False]. Off: it fell after the forward push at E_des = 0.5.
+    # point at beta = 0 [False]. Off (measured in docs/tuning.md).
     coast_swing: bool = False
     # How the commanded task acceleration is made feasible ["beta": scale the swing row(s) by
     # beta in [0, 1], see friction_margin]. "qp": the whole task acceleration r (all four rows,
     # the phase-coupled swing terms included) is replaced by the feasible one nearest to the
     # command in the weighted norm qp_weights, subject to the same friction margin and torque
-    # limit (tau and lambda are affine in r; a 4-variable QP solved by a small active set). At
-    # beta = 0 the swing rows' unscaled part alone predicted |Fx|/Fz of 0.4-1.5 and torques past
-    # the limit after the forward push at E_des = 0.5, which beta cannot remove. "beta_qp":
-    # beta, and the "qp" from the beta = 0 command when that is itself infeasible. Before the
-    # swing re-timing and transfer completions, both fell after the forward push at E_des = 0.5
-    # (3.1-3.7 s, for several qp_weights). With them, "beta_qp" passes the 100 N cases and the
-    # 90/110 N pushes too and walks after 120 N (sliding 9.8 mm) where "beta" falls, but gets no
-    # other extra push case through every target, so "beta" (cheaper) stays the default.
+    # limit (tau and lambda are affine in r; a 4-variable QP solved by a small active set).
+    # "beta_qp": beta, and the "qp" from the beta = 0 command when that is itself infeasible.
+    # "beta": the cheapest, and the others walk no more cases (docs/tuning.md).
     feasibility: str = "beta"
     # During the weight-transfer time, once the trailing foot has left the ground (its normal
     # force < 1 N) and the command is infeasible, use the nearest feasible whole task
     # acceleration (the "qp" feasibility) [False: no friction or torque check in the
-    # transfer]. After the forward push at E_des = 0.5 the landing impact's rebound took the new
-    # stance foot's normal force from 640 to 123 N inside the transfer while the COM-height
-    # task, seeing the COM pushed up, asked for a downward acceleration: the foot slid.
+    # transfer]: the landing's rebound can unload the new stance foot inside the transfer while
+    # the posture tasks still ask for accelerations its cone cannot carry.
     transfer_qp: bool = True
     # Weights of [theta, height, x_swing, y_swing] deviations in the "qp" feasibility and
     # transfer_qp [-] (larger: kept closer to the command). Posture rows stiff, the horizontal
