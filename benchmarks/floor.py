@@ -25,8 +25,8 @@ from lipwalk_drake import model  # noqa: E402
 from lipwalk_drake.gait import resolve  # noqa: E402
 from lipwalk_drake.scenario import load_scenario  # noqa: E402
 from lipwalk_drake.simulate import run  # noqa: E402
-from lipwalk_drake.systems.planner import NSTATE, initial_state  # noqa: E402
-from lipwalk_drake.systems.swing_source import NTARGETS  # noqa: E402
+from lipwalk_drake.systems.planner import initial_state  # noqa: E402
+from lipwalk_drake.systems.ports import PLAN_STATE_SIZE, TASK_TARGETS_SIZE  # noqa: E402
 
 
 class _PlannerStandIn(LeafSystem):
@@ -54,9 +54,9 @@ class _SwingStandIn(LeafSystem):
         super().__init__()
         self.set_name("swing_trajectory")
         self._state = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
-        self._plan = self.DeclareVectorInputPort("planner_state", NSTATE)
-        self._zeros = np.zeros(NTARGETS)
-        self.DeclareVectorOutputPort("targets", NTARGETS, self._calc)
+        self._plan = self.DeclareVectorInputPort("planner_state", PLAN_STATE_SIZE)
+        self._zeros = np.zeros(TASK_TARGETS_SIZE)
+        self.DeclareVectorOutputPort("targets", TASK_TARGETS_SIZE, self._calc)
 
     def _calc(self, context, out) -> None:
         self._state.Eval(context)
@@ -71,8 +71,8 @@ class _ControllerStandIn(LeafSystem):
         self._taus, self._rate = taus, 1.0 / dt
         self._ins = [
             self.DeclareVectorInputPort("plant_state", 2 * model.NQ),
-            self.DeclareVectorInputPort("planner_state", NSTATE),
-            self.DeclareVectorInputPort("targets", NTARGETS),
+            self.DeclareVectorInputPort("planner_state", PLAN_STATE_SIZE),
+            self.DeclareVectorInputPort("targets", TASK_TARGETS_SIZE),
             self.DeclareVectorInputPort("foot_forces_W", 4),
         ]
         self.DeclareVectorOutputPort("actuation", model.NU, self._calc)

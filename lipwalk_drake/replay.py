@@ -39,6 +39,7 @@ from pydrake.math import RigidTransform, RotationMatrix
 from pydrake.systems.framework import Context, DiagramBuilder, EventStatus, LeafSystem
 
 from lipwalk_drake import model
+from lipwalk_drake.systems.ports import PLAN_STATE_SIZE, TASK_TARGETS_SIZE, PlanState, TaskTargets
 
 __all__ = [
     "ANNOTATION_PATHS",
@@ -117,18 +118,19 @@ class ReplayAnnotator(LeafSystem):
         plant_state (14): plant q, v [m, rad, m/s, rad/s].
         foot_forces_W (4): [right Fx, right Fz, left Fx, left Fz] on the feet, world [N].
         push_force_W (2): applied push [Fx, Fz] [N].
-        planner_state (optional, n): the planner's state vector (``lip_planner``), fields named
-            by ``planner_fields`` (stance, foot_x_W, foot_z_W, L_des, X_step).
-        task_targets (optional, 20): the swing trajectory source's targets, P_des first, task
-            order [theta, y_height, x_swing, y_swing] in the stance-foot frame [m].
+        planner_state (optional, PLAN_STATE_SIZE): the planner's state vector (``lip_planner``),
+            read through :class:`~lipwalk_drake.systems.ports.PlanState` (stance, foot_x_W,
+            foot_z_W, L_des, X_step).
+        targets (optional, TASK_TARGETS_SIZE): the swing trajectory source's ``targets``, read
+            through :class:`~lipwalk_drake.systems.ports.TaskTargets` (P_des of the swing foot,
+            in the stance-foot frame [m]).
 
     Args:
         meshcat: where to draw.
         mu: friction coefficient (the cone's half-angle is atan(mu)).
         period: publish period [s] (the replay's frame period).
-        planner_fields: name -> index of the planner's state vector, or None without a planner.
-        planner_size: length of the planner state vector.
-        with_swing_targets: declare the ``task_targets`` input.
+        with_planner: declare the ``planner_state`` input.
+        with_swing_targets: declare the ``targets`` input (used only with the planner's).
     """
 
     def __init__(
@@ -136,25 +138,23 @@ class ReplayAnnotator(LeafSystem):
         meshcat: Meshcat,
         mu: float,
         period: float,
-        planner_fields: dict[str, int] | None = None,
-        planner_size: int = 0,
+        with_planner: bool = False,
         with_swing_targets: bool = False,
     ) -> None:
         super().__init__()
         self.set_name("replay_annotations")
         self._meshcat = meshcat
         self._mu = float(mu)
-        self._fields = planner_fields
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
         self._push_in = self.DeclareVectorInputPort("push_force_W", 2)
         self._plan_in = (
-            self.DeclareVectorInputPort("planner_state", planner_size)
-            if planner_fields is not None
-            else None
+            self.DeclareVectorInputPort("planner_state", PLAN_STATE_SIZE) if with_planner else None
         )
         self._swing_in = (
-            self.DeclareVectorInputPort("task_targets", 20) if with_swing_targets else None
+            self.DeclareVectorInputPort("targets", TASK_TARGETS_SIZE)
+            if with_swing_targets
+            else None
         )
         self.DeclarePeriodicPublishEvent(period, 0.0, self._publish)
         self.DeclareForcedPublishEvent(self._publish)
@@ -171,10 +171,10 @@ class ReplayAnnotator(LeafSystem):
         for name in ("foothold", "swing_target"):
             meshcat.SetProperty(f"{p}/{name}", "visible", False)
 
-    def _planner(self, context: Context) -> np.ndarray | None:
+    def _planner(self, context: Context) -> PlanState | None:
         if self._plan_in is None or not self._plan_in.HasValue(context):
             return None
-        return self._plan_in.Eval(context)
+        return PlanState(self._plan_in.Eval(context))
 
     def _publish(self, context: Context) -> EventStatus:
         t = context.get_time()
@@ -184,9 +184,8 @@ class ReplayAnnotator(LeafSystem):
         forces = self._forces_in.Eval(context)
         feet = model.foot_points(q)
         plan = self._planner(context)
-        f = self._fields or {}
-        if plan is not None and "stance" in f:
-            stance = int(round(plan[f["stance"]]))
+        if plan is not None:
+            stance = int(round(plan.stance))
         else:  # no planner: the more loaded foot
             stance = model.LEFT if forces[3] > forces[1] else model.RIGHT
         for leg, arrow in enumerate(self._arrows):
@@ -201,15 +200,18 @@ class ReplayAnnotator(LeafSystem):
 
         swing = 1 - stance
         shown = {"foothold": False, "swing_target": False}
-        if plan is not None and {"foot_x_W", "L_des", "X_step"} <= f.keys():
-            xf = plan[f["foot_x_W"]] + plan[f["X_step"]] + plan[f["L_des"]]
+        if plan is not None:
+            xf = plan.foot_x_W + plan.X_step + plan.L_des
             if np.isfinite(xf):
                 mc.SetTransform(f"{PREFIX}/foothold", RigidTransform([xf, LEG_Y[swing], 0.002]), t)
                 shown["foothold"] = True
-        if plan is not None and self._swing_in is not None and "foot_x_W" in f:
-            targets = self._swing_in.Eval(context)
-            z0 = plan[f["foot_z_W"]] if "foot_z_W" in f else feet[stance, 1]
-            p = [plan[f["foot_x_W"]] + targets[2], LEG_Y[swing], z0 + targets[3]]
+        if plan is not None and self._swing_in is not None:
+            targets = TaskTargets(self._swing_in.Eval(context))
+            p = [
+                plan.foot_x_W + targets.P_des_x_swing,
+                LEG_Y[swing],
+                plan.foot_z_W + targets.P_des_y_swing,
+            ]
             if np.isfinite(p).all():
                 mc.SetTransform(f"{PREFIX}/swing_target", RigidTransform(p), t)
                 shown["swing_target"] = True
@@ -239,7 +241,7 @@ def add_replay_annotations(
     """Add a :class:`ReplayAnnotator` to ``builder`` and connect it by system names.
 
     Needs ``plant``, ``foot_contact`` and ``torso_push`` in the builder; uses ``lip_planner``
-    (its ``planner_state``) and ``swing_trajectory`` (its ``task_targets``) when present.
+    (its ``planner_state``) and ``swing_trajectory`` (its ``targets``) when present.
     Publishes at ``scenario.output.replay_fps``. Idempotent: returns the existing annotator
     when the builder already has one, and None when ``meshcat`` is None.
     """
@@ -250,17 +252,9 @@ def add_replay_annotations(
     plant = builder.GetSubsystemByName("plant")
     contact = builder.GetSubsystemByName("foot_contact")
     push = builder.GetSubsystemByName("torso_push")
-    fields = None
-    size = 0
     planner = swing = None
     if builder.HasSubsystemNamed("lip_planner"):
         planner = builder.GetSubsystemByName("lip_planner")
-        try:
-            from lipwalk_drake.systems.planner import NSTATE, S
-
-            fields, size = dict(S), int(NSTATE)
-        except ImportError:  # pragma: no cover - the planner module defines both
-            planner = None
     if planner is not None and builder.HasSubsystemNamed("swing_trajectory"):
         swing = builder.GetSubsystemByName("swing_trajectory")
     annotator = builder.AddSystem(
@@ -268,8 +262,7 @@ def add_replay_annotations(
             meshcat,
             mu=scenario.contact.mu,
             period=1.0 / scenario.output.replay_fps,
-            planner_fields=fields,
-            planner_size=size,
+            with_planner=planner is not None,
             with_swing_targets=swing is not None,
         )
     )
@@ -281,7 +274,7 @@ def add_replay_annotations(
             planner.GetOutputPort("planner_state"), annotator.GetInputPort("planner_state")
         )
     if swing is not None:
-        builder.Connect(swing.GetOutputPort("task_targets"), annotator.GetInputPort("task_targets"))
+        builder.Connect(swing.GetOutputPort("targets"), annotator.GetInputPort("targets"))
     return annotator
 
 

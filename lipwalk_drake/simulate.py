@@ -27,7 +27,7 @@ from lipwalk_drake import lip, model
 from lipwalk_drake.diagram import BuiltDiagram, build_diagram, set_initial_state
 from lipwalk_drake.progress import Progress
 from lipwalk_drake.scenario import Scenario
-from lipwalk_drake.systems.planner import NSTATE, S
+from lipwalk_drake.systems.ports import PLAN_STATE_SIZE, PlanState
 from lipwalk_drake.systems.push import TIME_TOL as PUSH_TIME_TOL
 
 __all__ = [
@@ -352,8 +352,9 @@ class LogCollector:
         q = x[:, : model.NQ].copy()
         v = x[:, model.NQ :].copy()
         forces = data("foot_forces", 4)
-        plan = data("planner_state", NSTATE)
-        stance_raw = plan[:, S["stance"]]
+        plan = data("planner_state", PLAN_STATE_SIZE)
+        fields = PlanState(plan.T)  # each field: its column of the log (n,)
+        stance_raw = fields.stance
         stance = np.where(np.isnan(stance_raw), model.RIGHT, stance_raw).astype(np.int8)
         planner = built.systems.get("lip_planner")
         planner_ok = not (
@@ -401,7 +402,7 @@ class LogCollector:
             "push": data("push", 2),
             "stance": stance,
             "stance_foot_x": stance_foot_x,
-            "step_lengths": plan[:, [S["L_prev"], S["L_des"]]],
+            "step_lengths": np.array((fields.L_prev, fields.L_des)).T,  # (n, 2), as plan[:, [i, j]]
             "orbit_energy": np.concatenate(rows["energy"]).reshape(n),
             "planner_energy": np.concatenate(rows["planner_energy"]).reshape(n),
             "_other_contacts": data("other_contacts", 1)[:, 0],

@@ -148,7 +148,7 @@ def test_planner_outputs_the_hips_orbit_energy():
     """``hip_orbit_energy`` is eq (3) of the hip (y0 = H) about the planner's stance foot, also
     when the planner's own LIP point is the COM (its ``orbit_energy`` then differs)."""
     from lipwalk_drake.lip import GRAVITY
-    from lipwalk_drake.systems.planner import S
+    from lipwalk_drake.systems.ports import PlanState
 
     s = load_scenario("paper_edes05", ["output.meshcat=false", "duration=1.2"])
     built = build_diagram(s)
@@ -157,7 +157,7 @@ def test_planner_outputs_the_hips_orbit_energy():
     planner = built.systems["lip_planner"]
     ctx = planner.GetMyContextFromRoot(sim.get_context())
     x = built.plant.GetPositionsAndVelocities(built.plant.GetMyContextFromRoot(sim.get_context()))
-    foot_x = planner.GetOutputPort("planner_state").Eval(ctx)[S["foot_x_W"]]
+    foot_x = PlanState(planner.GetOutputPort("planner_state").Eval(ctx)).foot_x_W
     dx, v = x[model.Q_X] - foot_x, x[model.NQ + model.Q_X]
     assert abs(v) > 0.3  # walking, so the kinetic term matters
     expected = 0.5 * v * v - 0.5 * GRAVITY / s.planner.height * dx * dx

@@ -19,8 +19,9 @@ import pytest
 from lipwalk_drake.gait import resolve
 from lipwalk_drake.scenario import load_scenario
 from lipwalk_drake.systems.controller import TaskSpaceController
-from lipwalk_drake.systems.planner import LipFootPlacementPlanner, S, initial_state
-from lipwalk_drake.systems.swing_source import NTARGETS, SwingTrajectorySource
+from lipwalk_drake.systems.planner import LipFootPlacementPlanner, initial_state
+from lipwalk_drake.systems.ports import TASK_TARGETS_SIZE, PlanState, TaskTargets
+from lipwalk_drake.systems.swing_source import SwingTrajectorySource
 
 DT = 0.001  # s, the plant's time step (the planner's and controller's update period)
 G = 9.81  # m/s^2
@@ -60,12 +61,13 @@ def _com_x(x_hip: float, hip_r: float, hip_l: float) -> float:
 
 def _plan_state(gait, **fields: float) -> np.ndarray:
     s = initial_state(_q(0.0, 0.8, 0.0, 0.0), gait)
-    s[S["t_touchdown"]] = -1.0
-    s[S["transfer_hold"]] = 0.0
-    s[S["swing_lag"]] = 0.0
-    s[S["swing_rate"]] = 1.0
+    p = PlanState(s)
+    p.t_touchdown = -1.0
+    p.transfer_hold = 0.0
+    p.swing_lag = 0.0
+    p.swing_rate = 1.0
     for k, v in fields.items():
-        s[S[k]] = v
+        setattr(p, k, v)
     return s
 
 
@@ -82,8 +84,8 @@ def _planner(plant, gait, s: np.ndarray, q: np.ndarray, v: np.ndarray, forces, t
     return planner, ctx
 
 
-def _update(planner, ctx) -> np.ndarray:
-    return planner.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector()
+def _update(planner, ctx) -> PlanState:
+    return PlanState(planner.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector())
 
 
 @pytest.mark.parametrize("ahead", [True, False])
@@ -107,16 +109,16 @@ def test_planner_switches_stance_when_the_hip_reaches_the_trigger(plant, ahead):
     planner, ctx = _planner(plant, g, s, q, np.zeros(7), [0.0, 300.0, 0.0, 80.0])
     new = _update(planner, ctx)
     if not ahead:
-        assert (new[S["stance"]], new[S["steps"]], new[S["foot_x_W"]]) == (0, 3, s[S["foot_x_W"]])
+        assert (new.stance, new.steps, new.foot_x_W) == (0, 3, PlanState(s).foot_x_W)
         return
-    assert new[S["stance"]] == 1 and new[S["steps"]] == 4
-    assert new[S["foot_x_W"]] == pytest.approx(xh + 0.2, abs=1e-12)
-    assert new[S["foot_z_W"]] == pytest.approx(fl[1], abs=1e-12)
-    assert new[S["t_touchdown"]] == 1.25
-    assert new[S["x_start_S"]] == pytest.approx(-0.2, abs=1e-12)
-    assert new[S["L_prev"]] == 0.2  # paper: L' = the L_des the step was planned with
-    assert new[S["swing_x0_S"]] == pytest.approx(-(d + 0.2), abs=1e-12)  # old foot in new S
-    assert new[S["swing_y0_S"]] == pytest.approx(fr[1] - fl[1], abs=1e-12)
+    assert new.stance == 1 and new.steps == 4
+    assert new.foot_x_W == pytest.approx(xh + 0.2, abs=1e-12)
+    assert new.foot_z_W == pytest.approx(fl[1], abs=1e-12)
+    assert new.t_touchdown == 1.25
+    assert new.x_start_S == pytest.approx(-0.2, abs=1e-12)
+    assert new.L_prev == 0.2  # paper: L' = the L_des the step was planned with
+    assert new.swing_x0_S == pytest.approx(-(d + 0.2), abs=1e-12)  # old foot in new S
+    assert new.swing_y0_S == pytest.approx(fr[1] - fl[1], abs=1e-12)
 
 
 @pytest.mark.parametrize(
@@ -154,12 +156,12 @@ def test_planner_foot_placement_is_eq15_clamped_by_eq18(plant, xd, case):
         assert 0 < b < (0.6 * X) ** 2
     if case == "b<=0":
         assert b <= 0
-    assert new[S["stance"]] == 0 and new[S["steps"]] == s[S["steps"]]
-    assert new[S["L_des"]] == pytest.approx(L_hand, rel=1e-12)
-    assert new[S["X_step"]] == pytest.approx(X, rel=1e-12)
-    assert new[S["E_plan"]] == pytest.approx(E, rel=1e-12, abs=1e-15)
+    assert new.stance == 0 and new.steps == PlanState(s).steps
+    assert new.L_des == pytest.approx(L_hand, rel=1e-12)
+    assert new.X_step == pytest.approx(X, rel=1e-12)
+    assert new.E_plan == pytest.approx(E, rel=1e-12, abs=1e-15)
     # the outputs read the state as it is in the context (before the update)
-    assert planner.GetOutputPort("step_lengths").Eval(ctx)[1] == s[S["L_des"]]
+    assert planner.GetOutputPort("step_lengths").Eval(ctx)[1] == PlanState(s).L_des
     e_out = planner.GetOutputPort("orbit_energy").Eval(ctx)[0]
     assert e_out == pytest.approx(E, rel=1e-12, abs=1e-15)
 
@@ -190,16 +192,16 @@ def test_planner_touchdown_switch_needs_the_swing_foots_normal_force(plant, fz_s
     planner, ctx = _planner(plant, g, s, q, np.zeros(7), [0.0, 330.0, 0.0, fz_swing], t=2.0)
     new = _update(planner, ctx)
     if fz_swing < 50.0:
-        assert (new[S["stance"]], new[S["steps"]]) == (0, 7)
+        assert (new.stance, new.steps) == (0, 7)
         return
-    assert (new[S["stance"]], new[S["steps"]], new[S["t_touchdown"]]) == (1, 8, 2.0)
-    assert new[S["foot_x_W"]] == pytest.approx(fl[0], abs=1e-12)
+    assert (new.stance, new.steps, new.t_touchdown) == (1, 8, 2.0)
+    assert new.foot_x_W == pytest.approx(fl[0], abs=1e-12)
     x_new = _com_x(xh, a, -a) - fl[0]
-    assert new[S["x_start_S"]] == pytest.approx(x_new, abs=1e-12)
-    assert new[S["L_prev"]] == pytest.approx(-x_new, abs=1e-12)
-    assert new[S["swing_x0_S"]] == pytest.approx(fr[0] - fl[0], abs=1e-12)
-    assert new[S["transfer_hold"]] == 1.0 and new[S["stance_fz"]] == fz_swing
-    assert (new[S["swing_lag"]], new[S["swing_rate"]]) == (0.0, 1.0)
+    assert new.x_start_S == pytest.approx(x_new, abs=1e-12)
+    assert new.L_prev == pytest.approx(-x_new, abs=1e-12)
+    assert new.swing_x0_S == pytest.approx(fr[0] - fl[0], abs=1e-12)
+    assert new.transfer_hold == 1.0 and new.stance_fz == fz_swing
+    assert (new.swing_lag, new.swing_rate) == (0.0, 1.0)
 
 
 # --- swing trajectory source ---------------------------------------------------------------------
@@ -231,7 +233,7 @@ def test_swing_source_follows_the_paper_curve_eqs27_28(plant, x):
     fr = _foot(xh, zh, hip_r)
     s = _plan_state(g, stance=0, foot_x_W=fr[0], foot_z_W=fr[1], L_prev=Lp, L_des=Ld, X_step=X)
     src, ctx = _swing(plant, g, s, q, v)
-    r = src.GetOutputPort("targets").Eval(ctx)
+    r = TaskTargets(src.GetOutputPort("targets").Eval(ctx))
     span, amp = (Lp, Lp + X) if x <= 0 else (X, Ld + X)
     kx, ky = math.pi / (2 * span), math.pi / span
     xw, xw1, xw2 = (
@@ -242,15 +244,16 @@ def test_swing_source_follows_the_paper_curve_eqs27_28(plant, x):
     yw = h / 2 * (1 + math.cos(ky * x))
     yw1, yw2 = -h / 2 * ky * math.sin(ky * x), -h / 2 * ky**2 * math.cos(ky * x)
     xdd = G * x / H
-    expect = np.zeros(NTARGETS)
-    expect[0:4] = [0.0, H, xw, yw]
-    expect[4:8] = [0.0, 0.0, xw1 * xd, yw1 * xd]
-    expect[8:12] = [0.0, 0.0, xw2 * xd * xd + xw1 * xdd, yw2 * xd * xd + yw1 * xdd]
-    expect[12:20] = [0.0, 0.0, xw1, yw1, 0.0, 0.0, xw2, yw2]
-    np.testing.assert_allclose(r, expect, rtol=1e-9, atol=1e-12)
+    expect = TaskTargets(np.zeros(TASK_TARGETS_SIZE))
+    expect.P_des = [0.0, H, xw, yw]
+    expect.Pdot_des = [0.0, 0.0, xw1 * xd, yw1 * xd]
+    expect.Pddot_des = [0.0, 0.0, xw2 * xd * xd + xw1 * xdd, yw2 * xd * xd + yw1 * xdd]
+    expect.dP_dx = [0.0, 0.0, xw1, yw1]
+    expect.d2P_dx2 = [0.0, 0.0, xw2, yw2]  # landing_guard stays 0
+    np.testing.assert_allclose(r[:], expect[:], rtol=1e-9, atol=1e-12)
     # the other two outputs are the same computation, split
-    np.testing.assert_array_equal(src.GetOutputPort("task_targets").Eval(ctx), r[:20])
-    np.testing.assert_array_equal(src.GetOutputPort("landing_guard").Eval(ctx), r[20:])
+    np.testing.assert_array_equal(src.GetOutputPort("task_targets").Eval(ctx), r.task_targets)
+    np.testing.assert_array_equal(src.GetOutputPort("landing_guard").Eval(ctx), r.landing_guard)
 
 
 def test_swing_source_smooth_curve_at_half_phase_and_the_weight_transfer(plant):
@@ -275,18 +278,19 @@ def test_swing_source_smooth_curve_at_half_phase_and_the_weight_transfer(plant):
     fields.update(x_start_S=x_start, swing_x0_S=xs0, swing_y0_S=ys0, t_touchdown=0.5)
     s = _plan_state(g, **fields)
     src, ctx = _swing(plant, g, s, q, v, t=1.0)
-    r = src.GetOutputPort("targets").Eval(ctx)
-    assert r[1] == g.height_target == 0.61  # COM height task
-    assert r[2] == pytest.approx((xs0 + X_step + L_des) / 2, abs=1e-12)
-    assert r[3] == pytest.approx(ys0 / 2 + h + slope * span / 8, abs=1e-12)
-    assert r[6] == pytest.approx(1.5 * (X_step + L_des - xs0) / span * 0.4, rel=1e-9)
-    assert r[20] == 0.0  # the landing guard does not hold the foot up at this height
+    r = TaskTargets(src.GetOutputPort("targets").Eval(ctx))
+    assert r.P_des_y_height == g.height_target == 0.61  # COM height task
+    assert r.P_des_x_swing == pytest.approx((xs0 + X_step + L_des) / 2, abs=1e-12)
+    assert r.P_des_y_swing == pytest.approx(ys0 / 2 + h + slope * span / 8, abs=1e-12)
+    assert r.Pdot_des_x_swing == pytest.approx(1.5 * (X_step + L_des - xs0) / span * 0.4, rel=1e-9)
+    assert r.guard_dy_dx == 0.0  # the landing guard does not hold the foot up at this height
     # 10 ms after a touchdown (weight transfer 30 ms): the lift-off point, no motion
     s2 = s.copy()
-    s2[S["t_touchdown"]] = 0.99
+    PlanState(s2).t_touchdown = 0.99
     src.GetInputPort("planner_state").FixValue(ctx, s2)
-    r2 = src.GetOutputPort("targets").Eval(ctx)
-    assert (r2[2], r2[3]) == (xs0, ys0) and not np.any(r2[4:20])
+    r2 = TaskTargets(src.GetOutputPort("targets").Eval(ctx))
+    moving = (r2.Pdot_des, r2.Pddot_des, r2.dP_dx, r2.d2P_dx2)
+    assert (r2.P_des_x_swing, r2.P_des_y_swing) == (xs0, ys0) and not np.any(moving)
 
 
 def test_swing_source_computes_once_per_context(plant):
@@ -333,8 +337,8 @@ def _static_case(gait, beta: float, phi: float, height: str):
     else:  # COM height over the stance foot: torso COM 0.1 m above the hip
         mz = M_TORSO * (zh + 0.1) + M_LINK * (0.8 * cb + 2 * zh - 0.8 * cp)
         y = mz / M_TOTAL
-    tgt = np.zeros(NTARGETS)
-    tgt[0:4] = [0.0, y, 2 * L * (sb - sp), 2 * L * (cb - cp)]
+    tgt = np.zeros(TASK_TARGETS_SIZE)
+    TaskTargets(tgt).P_des = [0.0, y, 2 * L * (sb - sp), 2 * L * (cb - cp)]
     return q, plan, tgt
 
 

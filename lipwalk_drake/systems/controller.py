@@ -56,7 +56,12 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValuePro
 from lipwalk_drake import model
 from lipwalk_drake.dynamics import PAPER_TO_ACTUATOR, UNACTUATED, PinnedStanceDynamics, PinnedTerms
 from lipwalk_drake.gait import Gait
-from lipwalk_drake.systems.planner import NSTATE, S
+from lipwalk_drake.systems.ports import (
+    PLAN_STATE_SIZE,
+    TASK_TARGETS_SIZE,
+    PlanState,
+    TaskTargets,
+)
 
 _MINORS = np.array([[j for j in range(5) if j != i] for i in range(5)])
 _SIGNS = np.array([1.0, -1.0, 1.0, -1.0, 1.0])
@@ -150,9 +155,10 @@ class TaskSpaceController(LeafSystem):
 
     Input ports:
         plant_state (14): plant q, v.
-        planner_state (NSTATE): the planner's state vector (stance leg, stance foot, ...).
-        targets (22): the swing source's ``targets`` output, task_targets (20) followed by
-            landing_guard (2).
+        planner_state (PLAN_STATE_SIZE): the planner's state vector (stance leg, stance foot,
+            ...), :class:`~lipwalk_drake.systems.ports.PlanState`.
+        targets (TASK_TARGETS_SIZE = 22): the swing source's ``targets`` output, task_targets
+            (20) followed by landing_guard (2), :class:`~lipwalk_drake.systems.ports.TaskTargets`.
         foot_forces_W (4): measured ground force on [right Fx, Fz, left Fx, Fz] [N], world
             (optional; bounds the friction cone of the swing scaling).
     Output ports:
@@ -177,8 +183,8 @@ class TaskSpaceController(LeafSystem):
         )
         self._world = plant.world_frame()
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
-        self._plan_in = self.DeclareVectorInputPort("planner_state", NSTATE)
-        self._tgt_in = self.DeclareVectorInputPort("targets", 22)
+        self._plan_in = self.DeclareVectorInputPort("planner_state", PLAN_STATE_SIZE)
+        self._tgt_in = self.DeclareVectorInputPort("targets", TASK_TARGETS_SIZE)
         self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
         # What the control law reads: the inputs, the time (the weight-transfer window) and,
         # with the normal-force lookahead, the discrete state.
@@ -244,14 +250,15 @@ class TaskSpaceController(LeafSystem):
         # numpy calls per tick); matrix products stay numpy.
         g = self._g
         xs = self._state_in.Eval(context)
-        plan = self._plan_in.Eval(context).tolist()  # Python floats: the same values
-        tgt = self._tgt_in.Eval(context)
+        plan = PlanState(self._plan_in.Eval(context).tolist())  # Python floats: the same values
+        raw = self._tgt_in.Eval(context)
+        tgt = TaskTargets(raw.tolist())  # Python floats (blocks are lists)
+        tgt_np = TaskTargets(raw)  # the same as numpy (blocks are array views)
         q, v = xs[:7], xs[7:]
-        stance = int(plan[S["stance"]])
+        stance = int(plan.stance)
         t = dyn.compute(q, v, stance, terms)
         P, J, Jdv, qd = t.P.tolist(), t.J.copy(), t.Jdv.tolist(), t.qd
-        tgt_l = tgt.tolist()
-        pd, vd, ad = tgt_l[0:4], tgt_l[4:8], tgt_l[8:12]
+        pd, vd, ad = tgt.P_des, tgt.Pdot_des, tgt.Pddot_des
         foot_z = q[model.Q_Z] - P[1]
         if self._use_com:
             c, Jc, bc = self._com_rows(dyn, t)
@@ -259,7 +266,15 @@ class TaskSpaceController(LeafSystem):
                 P[1], J[1], Jdv[1] = c[1] - foot_z, Jc[1], bc[1]
         if g.mode == "paper":
             return self._paper(
-                dyn, t, np.array(P), J, np.array(Jdv), qd, tgt[0:4], tgt[4:8], tgt[8:12]
+                dyn,
+                t,
+                np.array(P),
+                J,
+                np.array(Jdv),
+                qd,
+                tgt_np.P_des,
+                tgt_np.Pdot_des,
+                tgt_np.Pddot_des,
             )
         kp, kd = self._kp_l, self._kd_l
         e = [a - b for a, b in zip(P, pd)]
@@ -268,10 +283,10 @@ class TaskSpaceController(LeafSystem):
                 Jx, Jdvx = Jc[0], bc[0]
             else:
                 Jx, Jdvx = t.T[model.Q_X], t.Tdv[model.Q_X]
-            d1, d2 = tgt_l[12:16], tgt_l[16:20]
+            d1, d2 = tgt.dP_dx, tgt.d2P_dx2
             xd = Jx @ qd
-            J = J - tgt[12:16, None] * Jx  # np.outer(d1, Jx)
-            guard = tgt_l[20:22]
+            J = J - tgt_np.dP_dx[:, None] * Jx  # np.outer(d1, Jx)
+            guard = tgt.landing_guard
             if guard[0] != 0.0:  # landing guard: the y_sw target depends on x_sw(q)
                 xsd = t.J[2] @ qd
                 J[3] -= guard[0] * t.J[2]
@@ -293,9 +308,8 @@ class TaskSpaceController(LeafSystem):
             ra[3] = 0.0
         rb = [c_ - a_ for c_, a_ in zip(cmd, ra)]
         in_transfer = (
-            plan[S["t_touchdown"]] >= 0.0
-            and context.get_time() - plan[S["t_touchdown"]] < g.weight_transfer
-        ) or plan[S["transfer_hold"]] > 0.0
+            plan.t_touchdown >= 0.0 and context.get_time() - plan.t_touchdown < g.weight_transfer
+        ) or plan.transfer_hold > 0.0
         forces = (
             self._forces_in.Eval(context).tolist() if self._forces_in.HasValue(context) else None
         )
@@ -326,7 +340,11 @@ class TaskSpaceController(LeafSystem):
             ra2 = list(ra)
             ra2[2] = -t.Jdv[2]
             rb2 = [0.0] * 4
-            rb2[2] = tgt[10] - kp[2] * e[2] - kd[2] * (t.J[2] @ qd - tgt[6])
+            rb2[2] = (
+                tgt_np.Pddot_des_x_swing
+                - kp[2] * e[2]
+                - kd[2] * (t.J[2] @ qd - tgt_np.Pdot_des_x_swing)
+            )
             f2 = self._family(t, J2, self._shared(t, J2), ra2, rb2)
             b2 = self._beta(*f2, fz_meas)
             ta, tb, la, lb = f2

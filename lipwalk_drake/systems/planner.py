@@ -1,10 +1,11 @@
 """LipFootPlacementPlanner: when to step and where (paper eqs 3, 11, 15, 18).
 
 State (one discrete vector, changed only by a periodic discrete update at the plant's time
-step) -- see :data:`STATE_FIELDS`. The LIP point is the hip (paper) or the whole-body COM
-(completion, ``planner.lip_point``), its position taken relative to the stance foot point and
-its velocity from the hip velocity (paper) or from the angular momentum about the stance foot,
-L_y / (m z0) (completion).
+step) -- see :data:`lipwalk_drake.systems.ports.PLAN_STATE_FIELDS`, read and written through
+the named view :class:`~lipwalk_drake.systems.ports.PlanState`. The LIP point is the hip (paper)
+or the whole-body COM (completion, ``planner.lip_point``), its position taken relative to the
+stance foot point and its velocity from the hip velocity (paper) or from the angular momentum
+about the stance foot, L_y / (m z0) (completion).
 
 Each tick: (1) stance switch -- paper: the LIP point reaches x >= X; completed: the swing foot's
 normal force passes ``touchdown_force`` once x >= ``touchdown_min_ratio`` X_step. A switch sets
@@ -42,28 +43,7 @@ from pydrake.systems.framework import (
 
 from lipwalk_drake import lip, model
 from lipwalk_drake.gait import Gait, plan_step
-
-#: Layout of the planner's discrete state (and of its ``planner_state`` output).
-STATE_FIELDS = (
-    "stance",  # 0 right, 1 left
-    "foot_x_W",  # stance foot point, world x [m]
-    "foot_z_W",  # stance foot point, world z [m]
-    "x_start_S",  # LIP point x in S when this stance began (= -L') [m]
-    "L_prev",  # L'_des [m]
-    "L_des",  # L_des [m] (eq 18)
-    "steps",  # stance switches so far
-    "t_touchdown",  # time of the last stance switch [s] (-1 before the first)
-    "swing_x0_S",  # swing foot x in S at lift-off [m]
-    "swing_y0_S",  # swing foot y in S at lift-off [m]
-    "X_step",  # step trigger of this stance [m] (eq 11, or closer: gait.plan_step)
-    "E_plan",  # orbit energy the current L_des was planned with [J/kg]
-    "swing_lag",  # phase deficit delta of the swing curve, sigma = s - delta (swing.retime) [-]
-    "transfer_hold",  # 1 while the weight transfer waits for the stance foot's load [-]
-    "stance_fz",  # the stance foot's measured normal force at the last tick [N]
-    "swing_rate",  # its rate factor kappa in [0, 1], d sigma/dt = kappa ds/dt [-]
-)
-S = {name: i for i, name in enumerate(STATE_FIELDS)}
-NSTATE = len(STATE_FIELDS)
+from lipwalk_drake.systems.ports import PLAN_STATE_SIZE, PlanState
 
 
 class LipState:
@@ -117,20 +97,21 @@ def initial_state(q0: np.ndarray, gait: Gait) -> np.ndarray:
         x = q0[model.Q_X] - feet[stance, 0]
     else:
         x = model.com_position(q0)[0] - feet[stance, 0]
-    s = np.zeros(NSTATE)
-    s[S["stance"]] = stance
-    s[S["foot_x_W"]], s[S["foot_z_W"]] = feet[stance]
-    s[S["x_start_S"]] = min(x, 0.5 * gait.X)
-    s[S["L_prev"]] = gait.X
+    out = np.zeros(PLAN_STATE_SIZE)
+    s = PlanState(out)
+    s.stance = stance
+    s.foot_x_W, s.foot_z_W = feet[stance]
+    s.x_start_S = min(x, 0.5 * gait.X)
+    s.L_prev = gait.X
     e0 = lip.orbit_energy(x, 0.0, gait.z0, gait.g)
-    s[S["X_step"]], s[S["L_des"]] = plan_step(e0, x, max(gait.e_des, gait.e_floor), gait)
-    s[S["E_plan"]] = e0
-    s[S["t_touchdown"]] = -1.0
-    s[S["swing_x0_S"]] = feet[1 - stance, 0] - feet[stance, 0]
-    s[S["swing_y0_S"]] = feet[1 - stance, 1] - feet[stance, 1]
-    s[S["swing_lag"]] = 0.0
-    s[S["swing_rate"]] = 1.0
-    return s
+    s.X_step, s.L_des = plan_step(e0, x, max(gait.e_des, gait.e_floor), gait)
+    s.E_plan = e0
+    s.t_touchdown = -1.0
+    s.swing_x0_S = feet[1 - stance, 0] - feet[stance, 0]
+    s.swing_y0_S = feet[1 - stance, 1] - feet[stance, 1]
+    s.swing_lag = 0.0
+    s.swing_rate = 1.0
+    return out
 
 
 class LipFootPlacementPlanner(LeafSystem):
@@ -148,7 +129,7 @@ class LipFootPlacementPlanner(LeafSystem):
         hip_orbit_energy (1): eq (3) of the hip about the stance foot point, y0 = H
             (planner.height) [J/kg]: the paper's quantity whatever the LIP point (the walking
             targets judge it).
-        planner_state (NSTATE): the whole state vector, :data:`STATE_FIELDS`.
+        planner_state (PLAN_STATE_SIZE): the whole state vector, :class:`PlanState`.
     """
 
     def __init__(self, plant: MultibodyPlant, gait: Gait, q0: np.ndarray, time_step: float) -> None:
@@ -178,13 +159,13 @@ class LipFootPlacementPlanner(LeafSystem):
         self.DeclareVectorOutputPort(
             "stance_leg",
             1,
-            lambda c, o: o.SetAtIndex(0, c.get_discrete_state(0)[0]),
+            lambda c, o: o.SetAtIndex(0, PlanState(c.get_discrete_state(0).value()).stance),
             prerequisites_of_calc=xd_ticket,
         )
         self.DeclareVectorOutputPort(
             "stance_foot_x",
             1,
-            lambda c, o: o.SetAtIndex(0, c.get_discrete_state(0)[1]),
+            lambda c, o: o.SetAtIndex(0, PlanState(c.get_discrete_state(0).value()).foot_x_W),
             prerequisites_of_calc=xd_ticket,
         )
         self.DeclareVectorOutputPort(
@@ -215,9 +196,9 @@ class LipFootPlacementPlanner(LeafSystem):
         return max(e, self._gait.e_floor)
 
     def _calc_steps(self, context: Context, out: BasicVector) -> None:
-        s = context.get_discrete_state(0).value()
-        out.SetAtIndex(0, s[S["L_prev"]])
-        out.SetAtIndex(1, s[S["L_des"]])
+        s = PlanState(context.get_discrete_state(0).value())
+        out.SetAtIndex(0, s.L_prev)
+        out.SetAtIndex(1, s.L_des)
 
     def _lip_context(self, context: Context, q: np.ndarray, v: np.ndarray) -> Context | None:
         """``context``'s scratch plant context, set to positions ``q`` and velocities ``v`` (the
@@ -239,12 +220,14 @@ class LipFootPlacementPlanner(LeafSystem):
         if plant_context is None and self._gait.lip_point != "hip":
             plant_context = self._plant.CreateDefaultContext()
             self._lip.set_state(plant_context, q, v)
-        x, xd = self._lip(plant_context, q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
+        p = PlanState(s)
+        x, xd = self._lip(plant_context, q, v, p.foot_x_W, p.foot_z_W)
         return lip.orbit_energy(x, xd, self._gait.z0, self._gait.g)
 
     def energy_series(self, x: np.ndarray, s: np.ndarray) -> np.ndarray:
         """:meth:`energy` of each row of logged plant states ``x`` (N, 14) and planner states
-        ``s`` (N, NSTATE): the same computation as the output port, after the simulation."""
+        ``s`` (N, PLAN_STATE_SIZE): the same computation as the output port, after the
+        simulation."""
         ctx = self._plant.CreateDefaultContext()
         out = np.empty(len(x))
         for k, (xi, si) in enumerate(zip(x, s)):
@@ -255,9 +238,9 @@ class LipFootPlacementPlanner(LeafSystem):
 
     def _calc_hip_energy(self, context: Context, out: BasicVector) -> None:
         xs = self._state_in.Eval(context)
-        s = context.get_discrete_state(0).value()
+        s = PlanState(context.get_discrete_state(0).value())
         g = self._gait
-        x = xs[model.Q_X] - s[S["foot_x_W"]]
+        x = xs[model.Q_X] - s.foot_x_W
         out.SetAtIndex(0, lip.orbit_energy(x, xs[model.NQ + model.Q_X], g.hip_height, g.g))
 
     def _calc_energy(self, context: Context, out: BasicVector) -> None:
@@ -269,16 +252,17 @@ class LipFootPlacementPlanner(LeafSystem):
     def _update(self, context: Context, discrete: DiscreteValues) -> None:
         g = self._gait
         # The state as Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
-        s = context.get_discrete_state(0).value().tolist()
+        state = context.get_discrete_state(0).value().tolist()
+        s = PlanState(state)  # named view: writes go to ``state``
         xs = self._state_in.Eval(context)
         q, v = xs[:7], xs[7:]
-        stance = int(s[S["stance"]])
+        stance = int(s.stance)
         ctx = self._lip_context(context, q, v)
-        x, xd = self._lip(ctx, q, v, s[S["foot_x_W"]], s[S["foot_z_W"]])
-        X_step = s[S["X_step"]]
+        x, xd = self._lip(ctx, q, v, s.foot_x_W, s.foot_z_W)
+        X_step = s.X_step
         x_acc = x
         if g.retime:  # the swing's own progress decides when a touchdown counts
-            x_acc = x - s[S["swing_lag"]] * (X_step - s[S["x_start_S"]])
+            x_acc = x - s.swing_lag * (X_step - s.x_start_S)
         if g.switch == "position":
             switch = x >= X_step
         else:
@@ -289,76 +273,77 @@ class LipFootPlacementPlanner(LeafSystem):
         if switch:
             feet = model.foot_points(q)
             new = 1 - stance
-            s[S["stance"]] = new
-            s[S["foot_x_W"]], s[S["foot_z_W"]] = feet[new]
+            s.stance = new
+            s.foot_x_W, s.foot_z_W = feet[new]
             x, xd = self._lip(ctx, q, v, feet[new, 0], feet[new, 1])
-            s[S["x_start_S"]] = x
-            s[S["transfer_hold"]] = 1.0 if g.transfer_min_force > 0.0 else 0.0
-            s[S["L_prev"]] = s[S["L_des"]] if g.mode == "paper" else -x
-            s[S["steps"]] += 1
-            s[S["t_touchdown"]] = context.get_time()
-            s[S["swing_x0_S"]] = feet[stance, 0] - feet[new, 0]
-            s[S["swing_y0_S"]] = feet[stance, 1] - feet[new, 1]
-        x_start = s[S["x_start_S"]]
+            s.x_start_S = x
+            s.transfer_hold = 1.0 if g.transfer_min_force > 0.0 else 0.0
+            s.L_prev = s.L_des if g.mode == "paper" else -x
+            s.steps += 1
+            s.t_touchdown = context.get_time()
+            s.swing_x0_S = feet[stance, 0] - feet[new, 0]
+            s.swing_y0_S = feet[stance, 1] - feet[new, 1]
+        x_start = s.x_start_S
         ph = (x - x_start) / (g.X - x_start) if g.X > x_start else 1.0
         e = lip.orbit_energy(x, xd, g.z0, g.g)
         if switch or g.freeze_phase is None or ph < g.freeze_phase:
             t_left = 0.0
-            if g.trigger_min_time > 0.0 and s[S["t_touchdown"]] >= 0.0:
-                t_left = g.trigger_min_time - (context.get_time() - s[S["t_touchdown"]])
-            s[S["X_step"]], s[S["L_des"]] = plan_step(e, x, e_target, g, xd, t_left)
-            s[S["E_plan"]] = e
+            if g.trigger_min_time > 0.0 and s.t_touchdown >= 0.0:
+                t_left = g.trigger_min_time - (context.get_time() - s.t_touchdown)
+            s.X_step, s.L_des = plan_step(e, x, e_target, g, xd, t_left)
+            s.E_plan = e
         elif (
             g.replan_energy is not None
             and ph < g.replan_phase
-            and abs(e - s[S["E_plan"]]) > g.replan_energy
+            and abs(e - s.E_plan) > g.replan_energy
         ):
             # A disturbance (a push) changed the energy after the freeze: re-plan L_des for the
             # same trigger.
             b = 2.0 * g.z0 / g.g * (e - e_target) + X_step * X_step
             L = g.lo * g.X if b <= 0.0 else min(max(b**0.5, g.lo * g.X), g.hi * g.X)
-            s[S["L_des"]] = L
-            s[S["E_plan"]] = e
+            s.L_des = L
+            s.E_plan = e
         if g.transfer_min_force > 0.0:
-            fz = self._forces_in.Eval(context)[2 * int(s[S["stance"]]) + 1]
-            if s[S["transfer_hold"]] > 0.0 and not switch:
-                since = context.get_time() - s[S["t_touchdown"]]
+            fz = self._forces_in.Eval(context)[2 * int(s.stance) + 1]
+            if s.transfer_hold > 0.0 and not switch:
+                since = context.get_time() - s.t_touchdown
                 fz_ahead = fz
                 if g.transfer_force_horizon > 0.0:
-                    fz_ahead = fz + (fz - s[S["stance_fz"]]) * (g.transfer_force_horizon / self._dt)
+                    fz_ahead = fz + (fz - s.stance_fz) * (g.transfer_force_horizon / self._dt)
                 loaded = min(fz, fz_ahead) >= g.transfer_min_force
                 if since >= g.weight_transfer_max or (since >= g.weight_transfer and loaded):
-                    s[S["transfer_hold"]] = 0.0
-            s[S["stance_fz"]] = fz
+                    s.transfer_hold = 0.0
+            s.stance_fz = fz
         if g.retime:
             # The swing source moves the curve with the COM's own velocity, so integrate that
             # (L / (m z0) also counts the swing leg's angular momentum).
             if g.lip_point == "com":
                 xd = self._lip.com_velocity_x(ctx)
             self._advance_swing_phase(s, q, x, xd, switch)
-        discrete.set_value(0, np.array(s))
+        discrete.set_value(0, np.array(state))
 
     def _advance_swing_phase(
-        self, s: list[float], q: np.ndarray, x: float, xd: float, switch: bool
+        self, s: PlanState, q: np.ndarray, x: float, xd: float, switch: bool
     ) -> None:
         """Integrate the swing curve's phase deficit delta over one tick (swing.retime)."""
         g = self._gait
         if switch:
-            s[S["swing_lag"]], s[S["swing_rate"]] = 0.0, 1.0
+            s.swing_lag, s.swing_rate = 0.0, 1.0
             return
-        span = s[S["X_step"]] - s[S["x_start_S"]]
+        X_step, x_start = s.X_step, s.x_start_S
+        span = X_step - x_start
         if span <= 1e-6:
             return
-        sig = (x - s[S["x_start_S"]]) / span - s[S["swing_lag"]]
-        st = int(s[S["stance"]])
+        sig = (x - x_start) / span - s.swing_lag
+        st = int(s.stance)
         feet = model.foot_points(q)
         x_sw = feet[1 - st, 0] - feet[st, 0]
-        xs0 = s[S["swing_x0_S"]]
-        xe = s[S["X_step"]] + s[S["L_des"]]
+        xs0 = s.swing_x0_S
+        xe = X_step + s.L_des
         c = min(max(sig, 0.0), 1.0)
         lag = xs0 + (xe - xs0) * c * c * (3.0 - 2.0 * c) - x_sw
         k = 1.0 - (lag - g.retime_lag) / g.retime_span
         k = min(max(k, 0.0), 1.0)
-        s[S["swing_rate"]] = k
+        s.swing_rate = k
         if k < 1.0:
-            s[S["swing_lag"]] += self._dt * (1.0 - k) * xd / span
+            s.swing_lag += self._dt * (1.0 - k) * xd / span

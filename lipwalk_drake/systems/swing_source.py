@@ -27,9 +27,16 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValuePro
 
 from lipwalk_drake import model, swing
 from lipwalk_drake.gait import Gait, swing_smooth_from
-from lipwalk_drake.systems.planner import NSTATE, S
+from lipwalk_drake.systems.ports import (
+    PLAN_STATE_SIZE,
+    TASK_TARGET_SLICES,
+    TASK_TARGETS_SIZE,
+    PlanState,
+    TaskTargets,
+)
 
-NTARGETS = 22  # task_targets (20) followed by landing_guard (2)
+_TASK = TASK_TARGET_SLICES["task_targets"]
+_GUARD = TASK_TARGET_SLICES["landing_guard"]
 
 
 def landing_guard(
@@ -60,7 +67,7 @@ class SwingTrajectorySource(LeafSystem):
 
     Input ports:
         plant_state (14): plant q, v.
-        planner_state (NSTATE): the planner's state vector.
+        planner_state (PLAN_STATE_SIZE): the planner's state vector, :class:`PlanState`.
     Output ports:
         task_targets (20): [P_des (4), Pdot_des (4), Pddot_des (4), dP_des/dx (4),
             d2P_des/dx2 (4)] in S [rad or m, per s, per s^2, per m of x, per m^2 of x], task
@@ -68,8 +75,9 @@ class SwingTrajectorySource(LeafSystem):
         landing_guard (2): [dy_sw_des/dx_sw, d2y_sw_des/dx_sw2] [-, 1/m], non-zero only while
             the landing guard holds the swing foot up: its height target then depends on the
             swing foot's own horizontal position x_sw.
-        targets (22): task_targets followed by landing_guard (the controller's input); the
-            other two read its cached value.
+        targets (TASK_TARGETS_SIZE = 22): task_targets followed by landing_guard, named by
+            :class:`~lipwalk_drake.systems.ports.TaskTargets` (the controller's input); the other
+            two read its cached value.
     """
 
     def __init__(self, plant: MultibodyPlant, gait: Gait) -> None:
@@ -78,7 +86,7 @@ class SwingTrajectorySource(LeafSystem):
         self._gait = gait
         self._plant = plant
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
-        self._plan_in = self.DeclareVectorInputPort("planner_state", NSTATE)
+        self._plan_in = self.DeclareVectorInputPort("planner_state", PLAN_STATE_SIZE)
         # Per-context scratch: a plant context for the COM phase variable; never Eval'ed.
         self._scratch = self.DeclareCacheEntry(
             "scratch",
@@ -90,19 +98,19 @@ class SwingTrajectorySource(LeafSystem):
         )
         deps = {self._state_in.ticket(), self._plan_in.ticket(), self.time_ticket()}
         self._targets_out = self.DeclareVectorOutputPort(
-            "targets", NTARGETS, self._calc_targets, prerequisites_of_calc=deps
+            "targets", TASK_TARGETS_SIZE, self._calc_targets, prerequisites_of_calc=deps
         )
         cached = {self._targets_out.cache_entry().ticket()}
         self.DeclareVectorOutputPort(
             "task_targets",
-            20,
-            lambda c, o: o.SetFromVector(self._targets_out.Eval(c)[:20]),
+            _TASK.stop - _TASK.start,
+            lambda c, o: o.SetFromVector(TaskTargets(self._targets_out.Eval(c)).task_targets),
             prerequisites_of_calc=cached,
         )
         self.DeclareVectorOutputPort(
             "landing_guard",
-            2,
-            lambda c, o: o.SetFromVector(self._targets_out.Eval(c)[20:]),
+            _GUARD.stop - _GUARD.start,
+            lambda c, o: o.SetFromVector(TaskTargets(self._targets_out.Eval(c)).landing_guard),
             prerequisites_of_calc=cached,
         )
 
@@ -129,63 +137,64 @@ class SwingTrajectorySource(LeafSystem):
         return c[0] - foot_x, cd[0]
 
     def _targets(self, context: Context, plant_context: Context | None) -> np.ndarray:
-        """task_targets (20) followed by landing_guard (2) at the context's inputs and time
-        (``plant_context``: scratch, see :meth:`phase_state`)."""
+        """The ``targets`` (:class:`TaskTargets`: task_targets followed by landing_guard) at
+        the context's inputs and time (``plant_context``: scratch, see :meth:`phase_state`)."""
         g = self._gait
         xs = self._state_in.Eval(context)
         # Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
-        p = self._plan_in.Eval(context).tolist()
-        x, xd = self.phase_state(plant_context, xs, p[S["foot_x_W"]])
+        p = PlanState(self._plan_in.Eval(context).tolist())
+        X_step, x_start = p.X_step, p.x_start_S
+        x, xd = self.phase_state(plant_context, xs, p.foot_x_W)
         xdd = g.g * x / g.z0  # LIP, eq (2)
         kap = 1.0
         if g.retime:
             # The curve follows the planner's swing phase sigma: x_v = x_start + sigma span,
             # moving at kappa times the LIP point (d/dx of the targets scale with kappa).
-            kap = p[S["swing_rate"]]
-            if kap < 1.0 or p[S["swing_lag"]] != 0.0:
-                x = x - p[S["swing_lag"]] * (p[S["X_step"]] - p[S["x_start_S"]])
+            kap, lag = p.swing_rate, p.swing_lag
+            if kap < 1.0 or lag != 0.0:
+                x = x - lag * (X_step - x_start)
                 xd, xdd = kap * xd, kap * xdd
-        r = [0.0] * NTARGETS
-        r[1] = g.height_target
-        t_since = context.get_time() - p[S["t_touchdown"]]
-        if (p[S["t_touchdown"]] >= 0.0 and t_since < g.weight_transfer) or p[
-            S["transfer_hold"]
-        ] > 0.0:
-            r[2], r[3] = p[S["swing_x0_S"]], p[S["swing_y0_S"]]
+        out = [0.0] * TASK_TARGETS_SIZE
+        r = TaskTargets(out)  # named view: writes go to ``out``; blocks in TASKS order
+        t_td = p.t_touchdown
+        if (t_td >= 0.0 and context.get_time() - t_td < g.weight_transfer) or p.transfer_hold > 0.0:
+            r.P_des = [0.0, g.height_target, p.swing_x0_S, p.swing_y0_S]  # lift-off point, at rest
+            return np.array(out)
+        L_des, xs0 = p.L_des, p.swing_x0_S
+        if g.shape == "paper":
+            c = swing.swing_paper(x, p.L_prev, L_des, g.X, g.clearance)
         else:
-            if g.shape == "paper":
-                c = swing.swing_paper(x, p[S["L_prev"]], p[S["L_des"]], g.X, g.clearance)
-            else:
-                slope = g.press_slope
-                if g.press_speed > 0.0:
-                    # Constant landing speed: slope = v_land / xdot at the trigger (eq 3/4).
-                    xt = p[S["X_step"]]
-                    v2 = 2.0 * p[S["E_plan"]] + g.g / g.z0 * xt * xt
-                    slope = g.press_speed / max(v2, 0.09) ** 0.5
-                c = swing_smooth_from(
-                    x,
-                    p[S["x_start_S"]],
-                    p[S["X_step"]],
-                    p[S["L_des"]],
-                    g.clearance,
-                    p[S["swing_x0_S"]],
-                    p[S["swing_y0_S"]],
-                    g.landing_depth,
-                    slope,
-                )
-            xw, xw1, xw2, yw, yw1, yw2 = c
-            r[2], r[3] = xw, yw
-            r[6], r[7] = xw1 * xd, yw1 * xd
-            r[10], r[11] = xw2 * xd * xd + xw1 * xdd, yw2 * xd * xd + yw1 * xdd
-            r[14], r[15] = xw1 * kap, yw1 * kap
-            r[18], r[19] = xw2 * kap * kap, yw2 * kap * kap
-            if g.guard_height > 0.0 and g.shape == "smooth" and x < p[S["X_step"]]:
-                st = int(p[S["stance"]])
-                feet = model.foot_points(xs[:7])
-                x_sw = feet[1 - st, 0] - feet[st, 0]
-                xe = p[S["X_step"]] + p[S["L_des"]]
-                yg, kg = landing_guard(x_sw, p[S["swing_x0_S"]], xe, g.guard_height, g.guard_start)
-                if yg > yw:
-                    r[3], r[7], r[11], r[15], r[19] = yg, 0.0, 0.0, 0.0, 0.0
-                    r[20] = kg
-        return np.array(r)
+            slope = g.press_slope
+            if g.press_speed > 0.0:
+                # Constant landing speed: slope = v_land / xdot at the trigger (eq 3/4).
+                v2 = 2.0 * p.E_plan + g.g / g.z0 * X_step * X_step
+                slope = g.press_speed / max(v2, 0.09) ** 0.5
+            c = swing_smooth_from(
+                x,
+                x_start,
+                X_step,
+                L_des,
+                g.clearance,
+                xs0,
+                p.swing_y0_S,
+                g.landing_depth,
+                slope,
+            )
+        xw, xw1, xw2, yw, yw1, yw2 = c
+        # The swing foot's height: the curve's, or the landing guard's (held, no motion).
+        y, yd, ydd, y1, y2 = yw, yw1 * xd, yw2 * xd * xd + yw1 * xdd, yw1 * kap, yw2 * kap * kap
+        if g.guard_height > 0.0 and g.shape == "smooth" and x < X_step:
+            st = int(p.stance)
+            feet = model.foot_points(xs[:7])
+            x_sw = feet[1 - st, 0] - feet[st, 0]
+            xe = X_step + L_des
+            yg, kg = landing_guard(x_sw, xs0, xe, g.guard_height, g.guard_start)
+            if yg > yw:
+                y, yd, ydd, y1, y2 = yg, 0.0, 0.0, 0.0, 0.0
+                r.guard_dy_dx = kg
+        r.P_des = [0.0, g.height_target, xw, y]
+        r.Pdot_des = [0.0, 0.0, xw1 * xd, yd]
+        r.Pddot_des = [0.0, 0.0, xw2 * xd * xd + xw1 * xdd, ydd]
+        r.dP_dx = [0.0, 0.0, xw1 * kap, y1]
+        r.d2P_dx2 = [0.0, 0.0, xw2 * kap * kap, y2]
+        return np.array(out)
