@@ -116,6 +116,24 @@ class PlannerConfig:
     # switch the stance, and an early landing would shorten the step the planner counted on).
     # 0.9: a landing up to 10 % of X (~2 cm) early changes the next orbit energy by < 0.03 J/kg.
     touchdown_min_ratio: float = 0.9
+    # Catch step [False: the planner only steps forward]: once the LIP point's capture point
+    # xi = x + Tc xdot about the stance foot is behind the foot (xi < 0; E < 0 with x < 0, or
+    # moving backward with E > 0), the point will never reach the trigger X, only fall back
+    # over the foot (after a backward push). The swing foot is then sent, along a time-
+    # parameterised curve lasting t_min (the shortest step period the leg makes, eq 12), to
+    # the foothold L_b behind the point's predicted touchdown state (closed-form LIP solution)
+    # where the orbit energy about the new foot becomes catch_energy < 0: the point stops
+    # before the new foot and walks forward again under the normal law (lip.catch_foothold).
+    # L_b is bounded like a forward step, by com_step_max_ratio X (friction |x| < mu z0 at the
+    # touchdown; the leg reaches ~0.32 m behind the COM). The touchdown counts once
+    # touchdown_min_ratio of the catch swing's time has passed.
+    catch_step: bool = True
+    # Orbit energy the catch step aims for about its new foot [J/kg], < 0. -0.05: the LIP
+    # estimate scatters by ~0.02 J/kg about a touchdown (the trailing foot's load, the swing
+    # leg's momentum), so the point surely turns, sqrt(-2 z0 E / g) = 0.11 m ahead of the new
+    # foot; one shortest forward step (0.6 X) from there brings the energy back to ~0.12 J/kg,
+    # eq (6).
+    catch_energy: float = -0.05
 
 
 @dc.dataclass
@@ -170,6 +188,10 @@ class SwingConfig:
     # clearance, so the guard never lifts a foot that is on time.
     guard_height: float = 0.01
     guard_start: float = 0.8
+    # Vertical speed at which a catch step's swing foot (planner.catch_step) reaches the
+    # ground and keeps descending until touchdown [m/s]: as press_slope's 0.1-0.15 m/s
+    # landing speed of a forward step (sure touchdown; 0.3 m/s slid the landing foot).
+    catch_landing_speed: float = 0.1
     # Re-time the swing against the foot's actual progress [False: the swing curve's phase is
     # the LIP point's s]. True: the curve (both rows) follows sigma = s - delta; the planner
     # integrates the phase deficit delta at the rate (1 - kappa) ds/dt, kappa = 1 - (lag -

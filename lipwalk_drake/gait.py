@@ -41,6 +41,10 @@ class Gait:
     switch: str  # "position" | "touchdown"
     touchdown_force: float  # N
     touchdown_min_ratio: float
+    catch_step: bool  # step behind the LIP point when its capture point is behind the foot
+    catch_energy: float  # J/kg, < 0: orbit energy about the catch foot
+    catch_time: float  # s, the catch swing's duration (t_min)
+    catch_landing_speed: float  # m/s
     # swing
     shape: str  # "paper" | "smooth"
     clearance: float  # m
@@ -112,6 +116,8 @@ def resolve(scenario) -> Gait:
     height_task = "hip" if paper else ct.height_task
     if height_task not in ("hip", "com"):
         raise ValueError(f"controller.height_task = {height_task!r}: one of 'hip', 'com'")
+    if pl.catch_energy >= 0.0:
+        raise ValueError(f"planner.catch_energy = {pl.catch_energy}: must be < 0 J/kg")
     if ct.feasibility not in ("beta", "qp", "beta_qp"):
         raise ValueError(f"controller.feasibility = {ct.feasibility!r}: one of 'beta', 'qp'")
     # The longest step must be reachable: foot at most sqrt(0.8^2 - H^2) ahead of the hip.
@@ -138,6 +144,10 @@ def resolve(scenario) -> Gait:
         switch=switch,
         touchdown_force=pl.touchdown_force,
         touchdown_min_ratio=pl.touchdown_min_ratio,
+        catch_step=not paper and switch == "touchdown" and pl.catch_step,
+        catch_energy=pl.catch_energy,
+        catch_time=pl.t_min,
+        catch_landing_speed=sw.catch_landing_speed,
         shape=shape,
         clearance=sw.clearance,
         landing_depth=0.0 if paper else sw.landing_depth,

@@ -222,3 +222,47 @@ def simulate_steps(
         e = step_to_step(e, X, E_des, y0, g, lo, hi)[1]
         out[k] = e
     return out
+
+
+# --- catch step (completion beyond the paper: a step behind the COM after a backward push) ---
+
+
+def capture_point(x: float, xdot: float, y0: float, g: float = GRAVITY) -> float:
+    """Divergent component xi = x + Tc xdot of the LIP (m, stance-foot frame), Tc = sqrt(y0/g).
+
+    By eq (2) xi obeys xi_dot = xi / Tc: with xi < 0 the point mass ends up moving backward
+    away from the foot whatever its present direction (E < 0 with x < 0: it turns before the
+    foot; E > 0 with xdot < 0: it passes over the foot backward), so no forward step is ever
+    reached and only a foot placed behind it can stop it.
+    """
+    return x + math.sqrt(y0 / g) * xdot
+
+
+def catch_foothold(
+    x: float,
+    xdot: float,
+    tau: float,
+    e_catch: float,
+    l_max: float,
+    y0: float,
+    g: float = GRAVITY,
+) -> tuple[float, float]:
+    """Catch foothold for a touchdown ``tau`` seconds from the LIP state (x, xdot) (m, m/s).
+
+    The state at touchdown (x_t, xdot_t) is the closed-form solution of eq (2) (``lip_state``);
+    the new foot goes a distance L_b behind it such that the orbit energy about the new foot,
+    eq (3) with the point L_b ahead of it, is ``e_catch`` (J/kg, < 0): xdot_t^2 / 2 -
+    g L_b^2 / (2 y0) = e_catch, i.e. L_b = sqrt(y0/g (xdot_t^2 - 2 e_catch)) -- eq (15) with
+    the target below zero, so the point mass stops at sqrt(-2 y0 e_catch / g) ahead of the new
+    foot and walks forward again. L_b is at most ``l_max`` (m; friction |x| < mu y0 at the
+    touchdown, eq 10, and the leg's reach); then the energy about the foot is higher than
+    ``e_catch`` and, if positive, a further catch step follows.
+    Returns (foothold x in the stance-foot frame, L_b) [m].
+    """
+    tc = math.sqrt(y0 / g)
+    u = max(tau, 0.0) / tc
+    c, s = math.cosh(u), math.sinh(u)
+    x_t = x * c + tc * xdot * s
+    xd_t = x / tc * s + xdot * c
+    l_b = min(tc * math.sqrt(xd_t * xd_t - 2.0 * e_catch), l_max)
+    return x_t - l_b, l_b

@@ -182,3 +182,54 @@ def swing_target(
         ddx=x2 * v2 + x1 * xddot_hip,
         ddy=y2 * v2 + y1 * xddot_hip,
     )
+
+
+def quintic(p0: float, v0: float, p1: float, v1: float, s: float) -> tuple[float, float, float]:
+    """Quintic p(s) on s in [0, 1] with p(0) = p0, p'(0) = v0, p(1) = p1, p'(1) = v1 and
+    p''(0) = p''(1) = 0 (the minimum-jerk curve for v0 = v1 = 0). Returns (p, p', p'') in the
+    units of p per 1, per 1^2 (''' = d/ds)."""
+    d = p1 - p0 - v0
+    e = v1 - v0
+    a3, a4, a5 = 10.0 * d - 4.0 * e, -15.0 * d + 7.0 * e, 6.0 * d - 3.0 * e
+    s2 = s * s
+    return (
+        p0 + v0 * s + (a3 + (a4 + a5 * s) * s) * s2 * s,
+        v0 + (3.0 * a3 + (4.0 * a4 + 5.0 * a5 * s) * s) * s2,
+        (6.0 * a3 + (12.0 * a4 + 20.0 * a5 * s) * s) * s,
+    )
+
+
+def catch_swing(
+    t: float,
+    T: float,
+    x0: float,
+    vx0: float,
+    y0: float,
+    vy0: float,
+    xe: float,
+    h: float,
+    depth: float,
+    v_land: float,
+) -> tuple[float, float, float, float, float, float]:
+    """Time-parameterised swing of a catch step (completion; the LIP point's x is not monotone
+    then, so the curves of eqs 27/28 in x cannot be used).
+
+    From the swing foot's state at the catch's start, position (x0, y0) [m] and velocity
+    (vx0, vy0) [m/s] in the stance-foot frame, to the foothold xe [m] in ``T`` [s], with
+    sigma = t / T (``t`` [s] since the start): x = quintic(x0, vx0 T; xe, 0), y =
+    quintic(y0, vy0 T; -depth, -v_land T) + 16 h sigma^2 (1 - sigma)^2 (the clearance bump of
+    the smooth swing); for t > T the foot stays at xe and keeps descending at ``v_land``
+    [m/s] until the touchdown. Returns (x, xdot, xddot, y, ydot, yddot) [m, m/s, m/s^2].
+    """
+    if t >= T:
+        return xe, 0.0, 0.0, -depth - v_land * (t - T), -v_land, 0.0
+    sg = max(t, 0.0) / T
+    x, x1, x2 = quintic(x0, vx0 * T, xe, 0.0, sg)
+    y, y1, y2 = quintic(y0, vy0 * T, -depth, -v_land * T, sg)
+    u = 1.0 - sg
+    bump = 16.0 * h
+    y += bump * sg * sg * u * u
+    y1 += bump * 2.0 * sg * u * (1.0 - 2.0 * sg)
+    y2 += bump * 2.0 * (1.0 - 6.0 * sg + 6.0 * sg * sg)
+    it = 1.0 / T
+    return x, x1 * it, x2 * it * it, y, y1 * it, y2 * it * it

@@ -250,7 +250,7 @@ def test_swing_source_follows_the_paper_curve_eqs27_28(plant, x):
     np.testing.assert_allclose(r, expect, rtol=1e-9, atol=1e-12)
     # the other two outputs are the same computation, split
     np.testing.assert_array_equal(src.GetOutputPort("task_targets").Eval(ctx), r[:20])
-    np.testing.assert_array_equal(src.GetOutputPort("landing_guard").Eval(ctx), r[20:])
+    np.testing.assert_array_equal(src.GetOutputPort("landing_guard").Eval(ctx), r[20:22])
 
 
 def test_swing_source_smooth_curve_at_half_phase_and_the_weight_transfer(plant):

@@ -151,8 +151,8 @@ class TaskSpaceController(LeafSystem):
     Input ports:
         plant_state (14): plant q, v.
         planner_state (NSTATE): the planner's state vector (stance leg, stance foot, ...).
-        targets (22): the swing source's ``targets`` output, task_targets (20) followed by
-            landing_guard (2).
+        targets (26): the swing source's ``targets`` output, task_targets (20), landing_guard
+            (2), the swing targets' explicit time derivatives (4).
         foot_forces_W (4): measured ground force on [right Fx, Fz, left Fx, Fz] [N], world
             (optional; bounds the friction cone of the swing scaling).
     Output ports:
@@ -178,7 +178,7 @@ class TaskSpaceController(LeafSystem):
         self._world = plant.world_frame()
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._plan_in = self.DeclareVectorInputPort("planner_state", NSTATE)
-        self._tgt_in = self.DeclareVectorInputPort("targets", 22)
+        self._tgt_in = self.DeclareVectorInputPort("targets", 26)
         self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
         # What the control law reads: the inputs, the time (the weight-transfer window) and,
         # with the normal-force lookahead, the discrete state.
@@ -283,6 +283,12 @@ class TaskSpaceController(LeafSystem):
                 -kp[i] * e[i] - kd[i] * ed[i] - (Jdv[i] - d2[i] * xx - d1[i] * Jdvx)
                 for i in range(4)
             ]
+            vt, at = tgt_l[22:24], tgt_l[24:26]
+            if vt[0] != 0.0 or vt[1] != 0.0 or at[0] != 0.0 or at[1] != 0.0:
+                # Swing targets that are functions of time too (a catch step): y = P -
+                # P_des(x(q), t), ydot = J_y qdot - dP_des/dt, and the same for ydd.
+                for i in (2, 3):
+                    cmd[i] += at[i - 2] + kd[i] * vt[i - 2]
         else:
             ed = (J @ qd).tolist()
             cmd = [ad[i] - kp[i] * e[i] - kd[i] * (ed[i] - vd[i]) - Jdv[i] for i in range(4)]

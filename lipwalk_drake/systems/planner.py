@@ -61,6 +61,14 @@ STATE_FIELDS = (
     "transfer_hold",  # 1 while the weight transfer waits for the stance foot's load [-]
     "stance_fz",  # the stance foot's measured normal force at the last tick [N]
     "swing_rate",  # its rate factor kappa in [0, 1], d sigma/dt = kappa ds/dt [-]
+    "catch",  # 1 while the swing foot makes a catch step (planner.catch_step) [-]
+    "t_catch",  # time the catch swing began [s]
+    "catch_x0_S",  # swing foot x in S when the catch swing began [m]
+    "catch_y0_S",  # its y [m]
+    "catch_vx0_S",  # its x velocity [m/s]
+    "catch_vy0_S",  # its y velocity [m/s]
+    "catch_foot_S",  # catch foothold x in S, re-planned every tick (lip.catch_foothold) [m]
+    "post_catch",  # 1 in a stance that began with a catch touchdown [-]
 )
 S = {name: i for i, name in enumerate(STATE_FIELDS)}
 NSTATE = len(STATE_FIELDS)
@@ -279,7 +287,15 @@ class LipFootPlacementPlanner(LeafSystem):
         x_acc = x
         if g.retime:  # the swing's own progress decides when a touchdown counts
             x_acc = x - s[S["swing_lag"]] * (X_step - s[S["x_start_S"]])
-        if g.switch == "position":
+        catching = s[S["catch"]] > 0.0
+        if catching:  # the catch swing's own time decides when a touchdown counts
+            f = self._forces_in.Eval(context)
+            since = context.get_time() - s[S["t_catch"]]
+            switch = (
+                since >= g.touchdown_min_ratio * g.catch_time
+                and f[2 * (1 - stance) + 1] > g.touchdown_force
+            )
+        elif g.switch == "position":
             switch = x >= X_step
         else:
             f = self._forces_in.Eval(context)
@@ -299,6 +315,12 @@ class LipFootPlacementPlanner(LeafSystem):
             s[S["t_touchdown"]] = context.get_time()
             s[S["swing_x0_S"]] = feet[stance, 0] - feet[new, 0]
             s[S["swing_y0_S"]] = feet[stance, 1] - feet[new, 1]
+            s[S["catch"]] = 0.0
+            s[S["post_catch"]] = 1.0 if catching else 0.0
+        elif s[S["post_catch"]] > 0.0 and x < s[S["x_start_S"]]:
+            # After a catch the point first keeps moving back toward the new foot: the
+            # stance's swing starts from where it turns (x is monotone only from there).
+            s[S["x_start_S"]] = x
         x_start = s[S["x_start_S"]]
         ph = (x - x_start) / (g.X - x_start) if g.X > x_start else 1.0
         e = lip.orbit_energy(x, xd, g.z0, g.g)
@@ -330,13 +352,51 @@ class LipFootPlacementPlanner(LeafSystem):
                 if since >= g.weight_transfer_max or (since >= g.weight_transfer and loaded):
                     s[S["transfer_hold"]] = 0.0
             s[S["stance_fz"]] = fz
-        if g.retime:
+        if g.catch_step:
+            self._catch(context, s, q, v, x, xd, switch)
+        if g.retime and s[S["catch"]] <= 0.0:
             # The swing source moves the curve with the COM's own velocity, so integrate that
             # (L / (m z0) also counts the swing leg's angular momentum).
             if g.lip_point == "com":
                 xd = self._lip.com_velocity_x(ctx)
             self._advance_swing_phase(s, q, x, xd, switch)
         discrete.set_value(0, np.array(s))
+
+    def _catch(
+        self,
+        context: Context,
+        s: list[float],
+        q: np.ndarray,
+        v: np.ndarray,
+        x: float,
+        xd: float,
+        switch: bool,
+    ) -> None:
+        """Start a catch step once the capture point is behind the stance foot, and re-plan
+        the catch foothold of one under way (planner.catch_step)."""
+        g = self._gait
+        t = context.get_time()
+        if s[S["catch"]] <= 0.0:
+            in_transfer = s[S["transfer_hold"]] > 0.0 or (
+                s[S["t_touchdown"]] >= 0.0 and t - s[S["t_touchdown"]] < g.weight_transfer
+            )
+            if switch or in_transfer or lip.capture_point(x, xd, g.z0, g.g) >= 0.0:
+                return
+            st = int(s[S["stance"]])
+            feet = model.foot_points(q)
+            h = 1e-6  # the foot's velocity by a directional difference along qdot = v
+            feet_h = model.foot_points(q + h * v)
+            s[S["catch"]] = 1.0
+            s[S["t_catch"]] = t
+            s[S["catch_x0_S"]] = feet[1 - st, 0] - s[S["foot_x_W"]]
+            s[S["catch_y0_S"]] = feet[1 - st, 1] - s[S["foot_z_W"]]
+            s[S["catch_vx0_S"]] = (feet_h[1 - st, 0] - feet[1 - st, 0]) / h
+            s[S["catch_vy0_S"]] = (feet_h[1 - st, 1] - feet[1 - st, 1]) / h
+            s[S["swing_lag"]], s[S["swing_rate"]] = 0.0, 1.0
+        tau = s[S["t_catch"]] + g.catch_time - t
+        s[S["catch_foot_S"]] = lip.catch_foothold(
+            x, xd, tau, g.catch_energy, g.hi * g.X, g.z0, g.g
+        )[0]
 
     def _advance_swing_phase(
         self, s: list[float], q: np.ndarray, x: float, xd: float, switch: bool

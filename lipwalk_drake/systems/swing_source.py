@@ -27,9 +27,10 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValuePro
 
 from lipwalk_drake import model, swing
 from lipwalk_drake.gait import Gait, swing_smooth_from
+from lipwalk_drake.swing import catch_swing
 from lipwalk_drake.systems.planner import NSTATE, S
 
-NTARGETS = 22  # task_targets (20) followed by landing_guard (2)
+NTARGETS = 26  # task_targets (20), landing_guard (2), explicit time terms (4)
 
 
 def landing_guard(
@@ -68,7 +69,9 @@ class SwingTrajectorySource(LeafSystem):
         landing_guard (2): [dy_sw_des/dx_sw, d2y_sw_des/dx_sw2] [-, 1/m], non-zero only while
             the landing guard holds the swing foot up: its height target then depends on the
             swing foot's own horizontal position x_sw.
-        targets (22): task_targets followed by landing_guard (the controller's input); the
+        targets (26): task_targets, landing_guard, then [dx_sw/dt, dy_sw/dt, d2x_sw/dt2,
+            d2y_sw/dt2] of the swing targets' explicit dependence on time [m/s, m/s^2] (a catch
+            step's time-parameterised swing, zero otherwise) (the controller's input); the
             other two read its cached value.
     """
 
@@ -102,7 +105,7 @@ class SwingTrajectorySource(LeafSystem):
         self.DeclareVectorOutputPort(
             "landing_guard",
             2,
-            lambda c, o: o.SetFromVector(self._targets_out.Eval(c)[20:]),
+            lambda c, o: o.SetFromVector(self._targets_out.Eval(c)[20:22]),
             prerequisites_of_calc=cached,
         )
 
@@ -152,6 +155,22 @@ class SwingTrajectorySource(LeafSystem):
             S["transfer_hold"]
         ] > 0.0:
             r[2], r[3] = p[S["swing_x0_S"]], p[S["swing_y0_S"]]
+        elif p[S["catch"]] > 0.0:
+            # Catch step: a curve in time (the LIP point's x is not monotone), no slopes in x.
+            c = catch_swing(
+                context.get_time() - p[S["t_catch"]],
+                g.catch_time,
+                p[S["catch_x0_S"]],
+                p[S["catch_vx0_S"]],
+                p[S["catch_y0_S"]],
+                p[S["catch_vy0_S"]],
+                p[S["catch_foot_S"]],
+                g.clearance,
+                g.landing_depth,
+                g.catch_landing_speed,
+            )
+            r[2], r[6], r[10], r[3], r[7], r[11] = c
+            r[22], r[23], r[24], r[25] = r[6], r[7], r[10], r[11]
         else:
             if g.shape == "paper":
                 c = swing.swing_paper(x, p[S["L_prev"]], p[S["L_des"]], g.X, g.clearance)
