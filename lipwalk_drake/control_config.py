@@ -130,9 +130,9 @@ class PlannerConfig:
     catch_step: bool = True
     # Orbit energy the catch step aims for about its new foot [J/kg], < 0. -0.05: the LIP
     # estimate scatters by ~0.02 J/kg about a touchdown (the trailing foot's load, the swing
-    # leg's momentum), so the point surely turns, sqrt(-2 z0 E / g) = 0.11 m ahead of the new
-    # foot; one shortest forward step (0.6 X) from there brings the energy back to ~0.12 J/kg,
-    # eq (6).
+    # leg's momentum), so at -0.05 the point surely turns, sqrt(-2 z0 E / g) = 0.11 m ahead of
+    # the new foot; from there one shortest forward step (0.6 X) brings the energy back to
+    # ~0.12 J/kg (eq 6), near the e_floor target.
     catch_energy: float = -0.05
 
 
@@ -189,8 +189,9 @@ class SwingConfig:
     guard_height: float = 0.01
     guard_start: float = 0.8
     # Vertical speed at which a catch step's swing foot (planner.catch_step) reaches the
-    # ground and keeps descending until touchdown [m/s]: as press_slope's 0.1-0.15 m/s
-    # landing speed of a forward step (sure touchdown; 0.3 m/s slid the landing foot).
+    # ground and keeps descending until touchdown [m/s]. 0.1: the landing speed press_slope
+    # gives a forward step, for the same reasons (a sure touchdown despite ~1 cm tracking
+    # errors, a small impact impulse).
     catch_landing_speed: float = 0.1
     # Re-time the swing against the foot's actual progress [False: the swing curve's phase is
     # the LIP point's s]. True: the curve (both rows) follows sigma = s - delta; the planner

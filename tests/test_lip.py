@@ -226,3 +226,42 @@ def test_simulate_steps_known_sequence() -> None:
     np.testing.assert_allclose(
         es, [e_des + 2.5 * D2, e_des + 1.5 * D2, e_des + 0.5 * D2, e_des, e_des], atol=1e-12
     )
+
+
+# --- catch step (completion) ------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("x,xd", [(-0.1, 0.2), (-0.05, -0.1), (0.05, -0.5), (-0.2, 0.5)])
+def test_capture_point_sign_says_where_the_lip_ends_up(x: float, xd: float) -> None:
+    """xi = x + Tc xdot < 0: the point mass ends moving backward, xi > 0: forward."""
+    xi = lip.capture_point(x, xd, Y0)
+    assert xi == pytest.approx(x + TC * xd)
+    xs, xds = lip.lip_state(x, xd, np.array([3.0]), Y0)
+    assert np.sign(xds[0]) == np.sign(xi) and np.sign(xs[0]) == np.sign(xi)
+    # xi_dot = xi / Tc (eq 2)
+    dt = 1e-6
+    a, b = lip.lip_state(x, xd, dt, Y0)
+    assert (lip.capture_point(float(a), float(b), Y0) - xi) / dt == pytest.approx(xi / TC, rel=1e-4)
+
+
+@pytest.mark.parametrize("x,xd,tau", [(-0.1, 0.2, 0.0), (-0.08, -0.1, 0.2), (0.03, -0.4, 0.1)])
+def test_catch_foothold_gives_the_target_energy_and_the_point_turns(x, xd, tau) -> None:
+    e_c, l_max = -0.05, 1.0
+    p, l_b = lip.catch_foothold(x, xd, tau, e_c, l_max, Y0)
+    xt, xdt = (float(v) for v in lip.lip_state(x, xd, tau, Y0))
+    assert p == pytest.approx(xt - l_b)
+    # about the new foot the point is L_b ahead with the touchdown velocity: energy e_c (eq 3)
+    assert e3(xt - p, xdt) == pytest.approx(e_c, abs=1e-12)
+    assert lip.capture_point(xt - p, xdt, Y0) > 0.0  # it walks forward again
+    # ... turning (or, moving forward already, staying) ahead of the foot at sqrt(-2 y0 e_c/g)
+    t = np.linspace(0.0, 2.0, 2001)
+    xs, _ = lip.lip_state(xt - p, xdt, t, Y0)
+    assert xs.min() == pytest.approx(
+        math.sqrt(-2.0 * Y0 * e_c / G) if xdt < 0 else xt - p, rel=1e-3
+    )
+
+
+def test_catch_foothold_is_bounded_by_the_longest_step() -> None:
+    p, l_b = lip.catch_foothold(-0.1, -1.5, 0.0, -0.05, 0.2, Y0)
+    assert l_b == 0.2 and p == pytest.approx(-0.3)
+    assert e3(0.2, -1.5) > -0.05  # the bound leaves more energy than the target

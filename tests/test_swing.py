@@ -181,3 +181,46 @@ def test_posture_target_eq20() -> None:
     p = swing.posture_target(0.75)
     assert tuple(p) == (0.0, 0.0, 0.0, 0.75, 0.0, 0.0)
     assert p.y_hip == 0.75 and p.theta == 0.0
+
+
+# --- catch step's time-parameterised swing (completion) ---------------------------------------
+
+
+@pytest.mark.parametrize(
+    "p0,v0,p1,v1", [(0.0, 0.0, 1.0, 0.0), (-0.3, 0.4, -0.1, 0.0), (0.02, -0.1, 0.0, -0.05)]
+)
+def test_quintic_meets_its_boundary_conditions(p0, v0, p1, v1) -> None:
+    assert swing.quintic(p0, v0, p1, v1, 0.0) == pytest.approx((p0, v0, 0.0), abs=1e-12)
+    assert swing.quintic(p0, v0, p1, v1, 1.0) == pytest.approx((p1, v1, 0.0), abs=1e-12)
+    h = 1e-6
+    for s in (0.1, 0.37, 0.8):
+        p, d1, d2 = swing.quintic(p0, v0, p1, v1, s)
+        pp, dp, _ = swing.quintic(p0, v0, p1, v1, s + h)
+        pm, dm, _ = swing.quintic(p0, v0, p1, v1, s - h)
+        assert (pp - pm) / (2 * h) == pytest.approx(d1, abs=1e-6)
+        assert (dp - dm) / (2 * h) == pytest.approx(d2, abs=1e-5)
+    # rest to rest: the minimum-jerk curve 10 s^3 - 15 s^4 + 6 s^5
+    assert swing.quintic(0.0, 0.0, 1.0, 0.0, 0.3)[0] == pytest.approx(
+        10 * 0.3**3 - 15 * 0.3**4 + 6 * 0.3**5
+    )
+
+
+def test_catch_swing_starts_from_the_foot_and_lands_on_the_foothold() -> None:
+    T, x0, vx0, y0, vy0, xe, h, v_land = 0.25, -0.3, 0.5, 0.02, 0.1, -0.18, 0.03, 0.1
+    args = (T, x0, vx0, y0, vy0, xe, h, 0.0, v_land)
+    x, vx, ax, y, vy, ay = swing.catch_swing(0.0, *args)
+    assert (x, vx, y, vy) == pytest.approx((x0, vx0, y0, vy0))
+    x, vx, ax, y, vy, ay = swing.catch_swing(T, *args)
+    assert (x, vx, y, vy) == pytest.approx((xe, 0.0, 0.0, -v_land), abs=1e-12)
+    # after T it holds xe and keeps descending at v_land
+    assert swing.catch_swing(T + 0.1, *args)[3] == pytest.approx(-0.01)
+    # time derivatives by central differences
+    dt = 1e-6
+    for t in (0.03, 0.12, 0.2):
+        c = swing.catch_swing(t, *args)
+        cp, cm = swing.catch_swing(t + dt, *args), swing.catch_swing(t - dt, *args)
+        for i in (0, 3):
+            assert (cp[i] - cm[i]) / (2 * dt) == pytest.approx(c[i + 1], abs=1e-6)
+            assert (cp[i + 1] - cm[i + 1]) / (2 * dt) == pytest.approx(c[i + 2], abs=1e-4)
+    # the clearance bump lifts it above the straight descent at mid-swing
+    assert swing.catch_swing(0.5 * T, *args)[3] > 0.5 * h

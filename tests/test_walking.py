@@ -135,3 +135,21 @@ def test_more_friction_walks_with_more_margin(mu):
     assert j["max_slip"] < 0.002
     assert j["peak_torque"] <= scenario.controller.torque_limit + 1e-9
     assert j["peak_ratio"] <= scenario.planner.mu_design, j["peak_ratio"]
+
+
+def test_catch_step_recovers_an_early_backward_push():
+    """Issue 11: a 100 N x 0.1 s backward push early in a step at E_des = 0 (2.217 s, phase 0.1
+    of the step from 2.16 s) leaves the COM behind the stance foot with negative orbit energy:
+    it can never reach the forward trigger. With planner.catch_step the swing foot steps behind
+    it and the robot walks on meeting every target; without it the robot falls backward."""
+    push = "pushes=[{force_x: -100.0, force_z: 0.0, start: 2.217, duration: 0.1}]"
+    common = [push, "duration=5.5", "output.meshcat=false"]
+    scenario = load_scenario("paper_edes0", common)
+    r = run(scenario, progress=False)
+    assert not r.fell, f"fell at {r.fall_time} s ({r.fall_cause})"
+    j = metrics.judge_walk(r.arrays, scenario.contact.mu, scenario.planner.e_des, model.FOOT_RADIUS)
+    assert j["max_slip"] < 0.002
+    assert j["peak_ratio"] <= scenario.contact.mu, j["peak_ratio"]
+    assert j["peak_torque"] <= scenario.controller.torque_limit + 1e-9
+    off = run(load_scenario("paper_edes0", [*common, "planner.catch_step=false"]), progress=False)
+    assert off.fell
