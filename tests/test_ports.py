@@ -36,6 +36,14 @@ PLAN_STATE_INDEX = {
     "transfer_hold": 13,
     "stance_fz": 14,
     "swing_rate": 15,
+    "catch": 16,
+    "t_catch": 17,
+    "catch_x0_S": 18,
+    "catch_y0_S": 19,
+    "catch_vx0_S": 20,
+    "catch_vy0_S": 21,
+    "catch_foot_S": 22,
+    "post_catch": 23,
 }
 #: The swing source's ``targets`` as documented: [P_des (4), Pdot_des (4), Pddot_des (4),
 #: dP_des/dx (4), d2P_des/dx2 (4), landing guard (2)], task order [theta, y_height, x_swing,
@@ -55,6 +63,8 @@ TARGET_INDEX = {
     "d2P_dx2_y_swing": 19,
     "guard_dy_dx": 20,
     "guard_d2y_dx2": 21,
+    "swing_dx_dt": 22,
+    "swing_d2y_dt2": 25,
 }
 TARGET_BLOCKS = {
     "P_des": (0, 4),
@@ -63,6 +73,8 @@ TARGET_BLOCKS = {
     "dP_dx": (12, 16),
     "d2P_dx2": (16, 20),
     "landing_guard": (20, 22),
+    "swing_dt": (22, 24),
+    "swing_dt2": (24, 26),
     "task_targets": (0, 20),
 }
 
@@ -90,8 +102,8 @@ def test_views_are_pydrake_named_views_sized_as_the_ports(systems):
     assert issubclass(PlanState, NamedViewBase) and issubclass(TaskTargets, NamedViewBase)
     assert PlanState.get_fields() == PLAN_STATE_FIELDS
     assert TaskTargets.get_fields() == TASK_TARGET_FIELDS
-    assert len(PLAN_STATE_FIELDS) == PLAN_STATE_SIZE == 16
-    assert len(TASK_TARGET_FIELDS) == TASK_TARGETS_SIZE == 22
+    assert len(PLAN_STATE_FIELDS) == PLAN_STATE_SIZE == 24
+    assert len(TASK_TARGET_FIELDS) == TASK_TARGETS_SIZE == 26
     assert planner.GetOutputPort("planner_state").size() == PLAN_STATE_SIZE
     assert planner.num_discrete_state_groups() == 1
     assert planner.CreateDefaultContext().get_discrete_state(0).size() == PLAN_STATE_SIZE
@@ -106,14 +118,14 @@ def test_views_are_pydrake_named_views_sized_as_the_ports(systems):
 
 def test_plan_state_fields_read_and_write_the_documented_index():
     assert set(PLAN_STATE_INDEX) == set(PLAN_STATE_FIELDS)
-    for container in (np.arange(16.0), np.arange(16.0).tolist()):
+    for container in (np.arange(24.0), np.arange(24.0).tolist()):
         view = PlanState(container)
         for name, i in PLAN_STATE_INDEX.items():
             assert getattr(view, name) == i
             setattr(view, name, 100.0 + i)
             assert container[i] == 100.0 + i
     # over a log transposed to (fields, samples): each field is its column
-    log = np.arange(3 * 16.0).reshape(3, 16)
+    log = np.arange(3 * 24.0).reshape(3, 24)
     np.testing.assert_array_equal(PlanState(log.T).L_des, log[:, 5])
 
 
@@ -123,7 +135,7 @@ def test_task_target_fields_and_blocks_read_the_documented_index():
     for b, block in enumerate(("P_des", "Pdot_des", "Pddot_des", "dP_dx", "d2P_dx2")):
         for k, task in enumerate(tasks):
             assert TASK_TARGET_FIELDS.index(f"{block}_{task}") == 4 * b + k
-    values = np.arange(22.0)
+    values = np.arange(26.0)
     view = TaskTargets(values)
     for name, i in TARGET_INDEX.items():
         assert getattr(view, name) == i
@@ -138,19 +150,19 @@ def test_task_target_fields_and_blocks_read_the_documented_index():
 
 
 def test_views_reject_unknown_names_and_wrong_sizes():
-    view = PlanState(np.zeros(16))
+    view = PlanState(np.zeros(24))
     with pytest.raises(AttributeError):
         view.L_dse = 0.2
     with pytest.raises(AttributeError):
         view.L_dse  # noqa: B018
     with pytest.raises(ValueError):
-        PlanState(np.zeros(15))
+        PlanState(np.zeros(23))
     with pytest.raises(ValueError):
         TaskTargets(np.zeros(20))
-    values = [0.0] * 22
+    values = [0.0] * 26
     with pytest.raises(ValueError):  # a block keeps its length (a list would shrink)
         TaskTargets(values).P_des = [1.0, 2.0, 3.0]
-    assert values == [0.0] * 22
+    assert values == [0.0] * 26
 
 
 def test_the_planner_writes_its_initial_state_at_the_documented_index():

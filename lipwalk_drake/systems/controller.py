@@ -157,8 +157,9 @@ class TaskSpaceController(LeafSystem):
         plant_state (14): plant q, v.
         planner_state (PLAN_STATE_SIZE): the planner's state vector (stance leg, stance foot,
             ...), :class:`~lipwalk_drake.systems.ports.PlanState`.
-        targets (TASK_TARGETS_SIZE = 22): the swing source's ``targets`` output, task_targets
-            (20) followed by landing_guard (2), :class:`~lipwalk_drake.systems.ports.TaskTargets`.
+        targets (TASK_TARGETS_SIZE = 26): the swing source's ``targets`` output, task_targets
+            (20), landing_guard (2) and the swing targets' time derivatives (4),
+            :class:`~lipwalk_drake.systems.ports.TaskTargets`.
         foot_forces_W (4): measured ground force on [right Fx, Fz, left Fx, Fz] [N], world
             (optional; bounds the friction cone of the swing scaling).
     Output ports:
@@ -298,6 +299,12 @@ class TaskSpaceController(LeafSystem):
                 -kp[i] * e[i] - kd[i] * ed[i] - (Jdv[i] - d2[i] * xx - d1[i] * Jdvx)
                 for i in range(4)
             ]
+            vt, at = tgt.swing_dt, tgt.swing_dt2
+            if vt[0] != 0.0 or vt[1] != 0.0 or at[0] != 0.0 or at[1] != 0.0:
+                # Swing targets that are functions of time too (a catch step): y = P -
+                # P_des(x(q), t), ydot = J_y qdot - dP_des/dt, and the same for ydd.
+                for i in (2, 3):
+                    cmd[i] += at[i - 2] + kd[i] * vt[i - 2]
         else:
             ed = (J @ qd).tolist()
             cmd = [ad[i] - kp[i] * e[i] - kd[i] * (ed[i] - vd[i]) - Jdv[i] for i in range(4)]

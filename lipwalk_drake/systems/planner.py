@@ -263,7 +263,15 @@ class LipFootPlacementPlanner(LeafSystem):
         x_acc = x
         if g.retime:  # the swing's own progress decides when a touchdown counts
             x_acc = x - s.swing_lag * (X_step - s.x_start_S)
-        if g.switch == "position":
+        catching = s.catch > 0.0
+        if catching:  # the catch swing's own time decides when a touchdown counts
+            f = self._forces_in.Eval(context)
+            since = context.get_time() - s.t_catch
+            switch = (
+                since >= g.touchdown_min_ratio * g.catch_time
+                and f[2 * (1 - stance) + 1] > g.touchdown_force
+            )
+        elif g.switch == "position":
             switch = x >= X_step
         else:
             f = self._forces_in.Eval(context)
@@ -283,6 +291,12 @@ class LipFootPlacementPlanner(LeafSystem):
             s.t_touchdown = context.get_time()
             s.swing_x0_S = feet[stance, 0] - feet[new, 0]
             s.swing_y0_S = feet[stance, 1] - feet[new, 1]
+            s.catch = 0.0
+            s.post_catch = 1.0 if catching else 0.0
+        elif s.post_catch > 0.0 and x < s.x_start_S:
+            # After a catch the point first keeps moving back toward the new foot: the
+            # stance's swing starts from where it turns (x is monotone only from there).
+            s.x_start_S = x
         x_start = s.x_start_S
         ph = (x - x_start) / (g.X - x_start) if g.X > x_start else 1.0
         e = lip.orbit_energy(x, xd, g.z0, g.g)
@@ -314,13 +328,49 @@ class LipFootPlacementPlanner(LeafSystem):
                 if since >= g.weight_transfer_max or (since >= g.weight_transfer and loaded):
                     s.transfer_hold = 0.0
             s.stance_fz = fz
-        if g.retime:
+        if g.catch_step:
+            self._catch(context, s, q, v, x, xd, switch)
+        if g.retime and s.catch <= 0.0:
             # The swing source moves the curve with the COM's own velocity, so integrate that
             # (L / (m z0) also counts the swing leg's angular momentum).
             if g.lip_point == "com":
                 xd = self._lip.com_velocity_x(ctx)
             self._advance_swing_phase(s, q, x, xd, switch)
         discrete.set_value(0, np.array(state))
+
+    def _catch(
+        self,
+        context: Context,
+        s: PlanState,
+        q: np.ndarray,
+        v: np.ndarray,
+        x: float,
+        xd: float,
+        switch: bool,
+    ) -> None:
+        """Start a catch step once the capture point is behind the stance foot, and re-plan
+        the catch foothold of one under way (planner.catch_step)."""
+        g = self._gait
+        t = context.get_time()
+        if s.catch <= 0.0:
+            in_transfer = s.transfer_hold > 0.0 or (
+                s.t_touchdown >= 0.0 and t - s.t_touchdown < g.weight_transfer
+            )
+            if switch or in_transfer or lip.capture_point(x, xd, g.z0, g.g) >= 0.0:
+                return
+            st = int(s.stance)
+            feet = model.foot_points(q)
+            h = 1e-6  # the foot's velocity by a directional difference along qdot = v
+            feet_h = model.foot_points(q + h * v)
+            s.catch = 1.0
+            s.t_catch = t
+            s.catch_x0_S = feet[1 - st, 0] - s.foot_x_W
+            s.catch_y0_S = feet[1 - st, 1] - s.foot_z_W
+            s.catch_vx0_S = (feet_h[1 - st, 0] - feet[1 - st, 0]) / h
+            s.catch_vy0_S = (feet_h[1 - st, 1] - feet[1 - st, 1]) / h
+            s.swing_lag, s.swing_rate = 0.0, 1.0
+        tau = s.t_catch + g.catch_time - t
+        s.catch_foot_S = lip.catch_foothold(x, xd, tau, g.catch_energy, g.hi * g.X, g.z0, g.g)[0]
 
     def _advance_swing_phase(
         self, s: PlanState, q: np.ndarray, x: float, xd: float, switch: bool

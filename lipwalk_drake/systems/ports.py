@@ -41,6 +41,14 @@ PLAN_STATE_FIELDS = (
     "transfer_hold",  # 1 while the weight transfer waits for the stance foot's load [-]
     "stance_fz",  # the stance foot's measured normal force at the last tick [N]
     "swing_rate",  # its rate factor kappa in [0, 1], d sigma/dt = kappa ds/dt [-]
+    "catch",  # 1 while the swing foot makes a catch step (planner.catch_step) [-]
+    "t_catch",  # time the catch swing began [s]
+    "catch_x0_S",  # swing foot x in S when the catch swing began [m]
+    "catch_y0_S",  # its y [m]
+    "catch_vx0_S",  # its x velocity [m/s]
+    "catch_vy0_S",  # its y velocity [m/s]
+    "catch_foot_S",  # catch foothold x in S, re-planned every tick (lip.catch_foothold) [m]
+    "post_catch",  # 1 in a stance that began with a catch touchdown [-]
 )
 PLAN_STATE_SIZE = len(PLAN_STATE_FIELDS)
 
@@ -51,7 +59,9 @@ TASKS = ("theta", "y_height", "x_swing", "y_swing")
 #: ``task_targets`` (per task of :data:`TASKS`): P_des [rad or m], Pdot_des [per s], Pddot_des
 #: [per s^2], dP_des/dx [per m of x], d2P_des/dx2 [per m^2 of x]; then ``landing_guard``:
 #: [dy_sw_des/dx_sw, d2y_sw_des/dx_sw2] [-, 1/m], non-zero only while the landing guard holds
-#: the swing foot up.
+#: the swing foot up; then ``swing_dt`` and ``swing_dt2``: the swing targets' explicit
+#: dependence on time, [dx_sw/dt, dy_sw/dt] [m/s] and [d2x_sw/dt2, d2y_sw/dt2] [m/s^2] (a catch
+#: step's time-parameterised swing, planner.catch_step; zero otherwise).
 TASK_TARGET_BLOCKS = (
     ("P_des", 4),
     ("Pdot_des", 4),
@@ -59,12 +69,18 @@ TASK_TARGET_BLOCKS = (
     ("dP_dx", 4),
     ("d2P_dx2", 4),
     ("landing_guard", 2),
+    ("swing_dt", 2),
+    ("swing_dt2", 2),
 )
 #: One field per element: "<block>_<task>" for the task blocks, then the guard's two slopes.
 TASK_TARGET_FIELDS = (
     *(f"{block}_{task}" for block, _ in TASK_TARGET_BLOCKS[:5] for task in TASKS),
     "guard_dy_dx",
     "guard_d2y_dx2",
+    "swing_dx_dt",
+    "swing_dy_dt",
+    "swing_d2x_dt2",
+    "swing_d2y_dt2",
 )
 TASK_TARGETS_SIZE = len(TASK_TARGET_FIELDS)
 
@@ -80,7 +96,7 @@ def _block_slices(blocks) -> dict[str, slice]:
 #: name -> slice of :class:`TaskTargets`: each block, and ``task_targets`` (the first 20).
 TASK_TARGET_SLICES = {
     **_block_slices(TASK_TARGET_BLOCKS),
-    "task_targets": slice(0, TASK_TARGETS_SIZE - 2),
+    "task_targets": slice(0, 20),
 }
 
 

@@ -27,6 +27,7 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValuePro
 
 from lipwalk_drake import model, swing
 from lipwalk_drake.gait import Gait, swing_smooth_from
+from lipwalk_drake.swing import catch_swing
 from lipwalk_drake.systems.ports import (
     PLAN_STATE_SIZE,
     TASK_TARGET_SLICES,
@@ -75,7 +76,8 @@ class SwingTrajectorySource(LeafSystem):
         landing_guard (2): [dy_sw_des/dx_sw, d2y_sw_des/dx_sw2] [-, 1/m], non-zero only while
             the landing guard holds the swing foot up: its height target then depends on the
             swing foot's own horizontal position x_sw.
-        targets (TASK_TARGETS_SIZE = 22): task_targets followed by landing_guard, named by
+        targets (TASK_TARGETS_SIZE = 26): task_targets, landing_guard and the swing targets'
+            explicit time derivatives (a catch step's time-parameterised swing), named by
             :class:`~lipwalk_drake.systems.ports.TaskTargets` (the controller's input); the other
             two read its cached value.
     """
@@ -159,6 +161,26 @@ class SwingTrajectorySource(LeafSystem):
         t_td = p.t_touchdown
         if (t_td >= 0.0 and context.get_time() - t_td < g.weight_transfer) or p.transfer_hold > 0.0:
             r.P_des = [0.0, g.height_target, p.swing_x0_S, p.swing_y0_S]  # lift-off point, at rest
+            return np.array(out)
+        if p.catch > 0.0:
+            # Catch step: a curve in time (the LIP point's x is not monotone), no slopes in x.
+            xw, vx, ax, yw, vy, ay = catch_swing(
+                context.get_time() - p.t_catch,
+                g.catch_time,
+                p.catch_x0_S,
+                p.catch_vx0_S,
+                p.catch_y0_S,
+                p.catch_vy0_S,
+                p.catch_foot_S,
+                g.clearance,
+                g.landing_depth,
+                g.catch_landing_speed,
+            )
+            r.P_des = [0.0, g.height_target, xw, yw]
+            r.Pdot_des = [0.0, 0.0, vx, vy]
+            r.Pddot_des = [0.0, 0.0, ax, ay]
+            r.swing_dt = [vx, vy]
+            r.swing_dt2 = [ax, ay]
             return np.array(out)
         L_des, xs0 = p.L_des, p.swing_x0_S
         if g.shape == "paper":
