@@ -259,10 +259,6 @@ def catch_foothold(
     ``e_catch`` and, if positive, a further catch step follows.
     Returns (foothold x in the stance-foot frame, L_b) [m].
     """
-    tc = math.sqrt(y0 / g)
-    u = max(tau, 0.0) / tc
-    c, s = math.cosh(u), math.sinh(u)
-    x_t = x * c + tc * xdot * s
-    xd_t = x / tc * s + xdot * c
-    l_b = min(tc * math.sqrt(xd_t * xd_t - 2.0 * e_catch), l_max)
+    x_t, xd_t = (float(a) for a in lip_state(x, xdot, max(tau, 0.0), y0, g))
+    l_b = min(math.sqrt(y0 / g) * math.sqrt(xd_t * xd_t - 2.0 * e_catch), l_max)
     return x_t - l_b, l_b
