@@ -11,6 +11,7 @@ and :func:`simulate_steps` return numpy arrays.
 
 from __future__ import annotations
 
+import dataclasses as dc
 import math
 
 import numpy as np
@@ -199,6 +200,60 @@ def step_to_step(
         raise ValueError(f"step_to_step: E={E!r} J/kg < -g X^2/(2 y0); the hip cannot reach x = X")
     L = foot_placement_from_energy(E, X, E_des, y0, g, lo, hi)
     return L, 0.5 * xdot_c_sq - 0.5 * g / y0 * L * L
+
+
+@dc.dataclass(frozen=True)
+class LipModel:
+    """The LIP one walking controller plans with (eqs 2, 3, 11, 18), SI units.
+
+    Derived from the planner's settings by :func:`lipwalk_drake.control_config.lip_model`;
+    positions in the stance-foot frame S (origin at the stance foot point, x forward).
+    """
+
+    point: str  # the point modelled as the LIP: "hip" (the paper) or "com" (whole-body COM)
+    z0: float  # LIP height [m] (y0 of eq 2)
+    X: float  # step trigger [m] (eq 11)
+    lo: float  # lower clamp of L_des as a multiple of X (eq 18) [-]
+    hi: float  # upper clamp [-]
+    mu: float  # friction the plan counts on, mu_plan = min(floor mu, mu_design) [-]
+    g: float = GRAVITY  # [m/s^2]
+
+
+def plan_step(
+    E: float,
+    x: float,
+    e_target: float,
+    lip: LipModel,
+    trigger_min: float | None = None,
+    xd: float = 0.0,
+    t_left: float = 0.0,
+) -> tuple[float, float]:
+    """(X_step, L_des) [m] for the current stance from its orbit energy E [J/kg] (eqs 15, 18).
+
+    L_des is eq (15) with target ``e_target`` [J/kg], clamped by eq (18) (lo X, hi X) with the
+    trigger X of ``lip``. Adaptive trigger (``trigger_min``, a multiple of X; None: off, the
+    paper): when even the longest step hi X cannot bring E down to the target, the trigger is
+    moved closer, X_step = sqrt((hi X)^2 - 2 z0/g (E - E_target)) >= trigger_min X, since
+    eq (6) removes g/(2 z0) (X_step^2 - L^2): a step taken earlier removes more energy. X_step
+    stays ahead of the LIP point's current position x by 2 cm, and (``t_left`` > 0) no closer
+    than where the LIP, from its current state (x, xd) [m, m/s], gets in ``t_left`` seconds
+    (closed-form LIP solution): the swing needs that long to get there.
+    """
+    a = 2.0 * lip.z0 / lip.g * (E - e_target)
+    X = lip.X
+    L_max = lip.hi * X
+    X_step = X
+    if trigger_min is not None and a + X * X > L_max * L_max:
+        X_step = math.sqrt(max(L_max * L_max - a, (trigger_min * X) ** 2))
+        X_step = max(X_step, x + 0.02)
+        if t_left > 0.0:
+            tc = math.sqrt(lip.z0 / lip.g)
+            u = t_left / tc
+            X_step = max(X_step, x * math.cosh(u) + tc * xd * math.sinh(u))
+        X_step = min(X, X_step)
+    b = a + X_step * X_step
+    L = lip.lo * X if b <= 0.0 else min(max(math.sqrt(b), lip.lo * X), L_max)
+    return X_step, L
 
 
 def simulate_steps(

@@ -141,6 +141,53 @@ def swing_smooth(
     )
 
 
+def swing_smooth_from(
+    x: float,
+    x_start: float,
+    X: float,
+    L_des: float,
+    h: float,
+    xs0: float,
+    ys0: float,
+    depth: float,
+    slope: float,
+) -> tuple[float, float, float, float, float, float]:
+    """One-curve swing target from the actual lift-off position (completion of eqs 27/28).
+
+    With the phase s = (x - x_start)/(X - x_start), b(s) = 3 s^2 - 2 s^3 and span = X - x_start:
+        x_sw = xs0 + (X + L_des - xs0) b(s),
+        y_sw = ys0 + (-depth - ys0) b(s) + 16 h s^2 (1 - s)^2 + slope span s^2 (1 - s)
+    for s in [0, 1]: the foot arrives at X + L_des descending with dy_sw/dx = -slope, so it
+    lands at s ~ 1 whatever a small tracking error. For s > 1 it is held at X + L_des and keeps
+    descending, y_sw = -depth - slope (x - X), until touchdown switches the stance; for s < 0
+    the start is held. ``xs0``, ``ys0`` are the swing foot's position in S at lift-off [m].
+    Returns (x_sw, dx_sw/dx, d2x_sw/dx2, y_sw, dy_sw/dx, d2y_sw/dx2), x the LIP point's
+    position in S [m, -, 1/m].
+    """
+    span = X - x_start
+    xe = X + L_des
+    if x <= x_start:
+        return xs0, 0.0, 0.0, ys0, 0.0, 0.0
+    if x >= X:
+        return xe, 0.0, 0.0, -depth - slope * (x - X), -slope, 0.0
+    s = (x - x_start) / span
+    inv = 1.0 / span
+    u = 1.0 - s
+    b, b1, b2 = s * s * (3.0 - 2.0 * s), 6.0 * s * u, 6.0 - 12.0 * s
+    dx = xe - xs0
+    dy = -depth - ys0
+    bump = 16.0 * h
+    k = slope * span
+    return (
+        xs0 + dx * b,
+        dx * b1 * inv,
+        dx * b2 * inv * inv,
+        ys0 + dy * b + bump * s * s * u * u + k * s * s * u,
+        (dy * b1 + bump * 2.0 * s * u * (1.0 - 2.0 * s) + k * (2.0 * s - 3.0 * s * s)) * inv,
+        (dy * b2 + bump * 2.0 * (1.0 - 6.0 * s + 6.0 * s * s) + k * (2.0 - 6.0 * s)) * inv * inv,
+    )
+
+
 def chain_rule(
     dp_dxh: float, d2p_dxh2: float, xh_dot: float, xh_ddot: float
 ) -> tuple[float, float]:

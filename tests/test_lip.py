@@ -265,3 +265,23 @@ def test_catch_foothold_is_bounded_by_the_longest_step() -> None:
     p, l_b = lip.catch_foothold(-0.1, -1.5, 0.0, -0.05, 0.2, Y0)
     assert l_b == 0.2 and p == pytest.approx(-0.3)
     assert e3(0.2, -1.5) > -0.05  # the bound leaves more energy than the target
+
+
+def test_plan_step_moves_the_trigger_closer_only_when_asked():
+    """lip.plan_step: without the adaptive trigger (None, the paper) the trigger is X and L_des
+    eq (15) clamped by eq (18); with it, an energy the longest step hi X cannot bring down moves
+    the trigger to sqrt((hi X)^2 - 2 z0/g (E - E_t)), where that longest step lands the target
+    exactly, but no closer than trigger_min X nor than 2 cm ahead of the point."""
+    m = lip.LipModel("com", z0=0.61, X=0.2, lo=0.6, hi=1.1, mu=0.4)
+    a = 2 * 0.61 / lip.GRAVITY * (0.6 - 0.5)
+    assert a + 0.2**2 > (1.1 * 0.2) ** 2  # beyond the longest step
+    assert lip.plan_step(0.6, 0.0, 0.5, m) == (0.2, pytest.approx(1.1 * 0.2, rel=1e-15))
+    x_step, l_des = lip.plan_step(0.6, 0.0, 0.5, m, trigger_min=0.6)
+    assert x_step == pytest.approx(math.sqrt((1.1 * 0.2) ** 2 - a), rel=1e-12)
+    assert l_des == pytest.approx(1.1 * 0.2, rel=1e-12)
+    assert lip.plan_step(5.0, 0.0, 0.5, m, trigger_min=0.6)[0] == pytest.approx(0.6 * 0.2)
+    assert lip.plan_step(5.0, 0.15, 0.5, m, trigger_min=0.6)[0] == pytest.approx(0.17)
+    # within reach of the longest step, nothing moves: eq (15)
+    x_step, l_des = lip.plan_step(0.52, 0.0, 0.5, m, trigger_min=0.6)
+    assert x_step == 0.2
+    assert l_des == pytest.approx(math.sqrt(2 * 0.61 / lip.GRAVITY * 0.02 + 0.04), rel=1e-12)
