@@ -22,8 +22,7 @@ from pydrake.systems.framework import BasicVector, LeafSystem  # noqa: E402
 
 import lipwalk_drake.systems.walking as walking  # noqa: E402
 from lipwalk_drake import model  # noqa: E402
-from lipwalk_drake.gait import resolve  # noqa: E402
-from lipwalk_drake.scenario import load_scenario  # noqa: E402
+from lipwalk_drake.scenario import load_scenario, walking_config_of  # noqa: E402
 from lipwalk_drake.simulate import run  # noqa: E402
 from lipwalk_drake.systems.planner import initial_state  # noqa: E402
 from lipwalk_drake.systems.ports import PLAN_STATE_SIZE, TASK_TARGETS_SIZE  # noqa: E402
@@ -91,8 +90,8 @@ def floor_run(scenario, ref: dict[str, np.ndarray]) -> tuple[float, bool]:
     dt = scenario.plant.time_step
 
     def stand_ins(builder, plant, scenario, foot_forces_port):
-        gait = resolve(scenario)
-        x0 = initial_state(walking.initial_positions(scenario), gait)
+        cfg = walking_config_of(scenario)
+        x0 = initial_state(walking.initial_positions(scenario), cfg.planner, cfg.lip)
         planner = builder.AddSystem(_PlannerStandIn(x0, dt))
         swing = builder.AddSystem(_SwingStandIn())
         ctrl = builder.AddSystem(_ControllerStandIn(taus, dt))

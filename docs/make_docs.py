@@ -30,6 +30,7 @@ def scenario_fields_table() -> str:
     import dataclasses as dc
     import inspect
     import re
+    import typing
 
     from lipwalk_drake.scenario import Scenario
 
@@ -74,9 +75,14 @@ def scenario_fields_table() -> str:
                 default = f.default_factory()
             else:
                 default = ""
-            kind = getattr(f.type, "__name__", str(f.type))
+            arms = [a for a in typing.get_args(f.type) if a is not type(None)]
+            if len(arms) == 1 and len(typing.get_args(f.type)) == 2:  # T | None
+                kind = f"{arms[0].__name__} or null"
+            else:
+                kind = getattr(f.type, "__name__", str(f.type))
             note = (notes.get(f.name) or extra.get(name, "")).replace("|", "\\|")
-            rows.append(f"| `{name}` | {kind} | `{default!r}` | {note} |")
+            shown = "null" if default is None else repr(default)
+            rows.append(f"| `{name}` | {kind} | `{shown}` | {note} |")
 
     walk(Scenario, "")
     return "\n".join(rows) + "\n"

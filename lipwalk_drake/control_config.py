@@ -9,15 +9,38 @@ Two families of fields:
 * the paper's own parameters (E_des, H, T_min, X = 0.5 mu y0, the clamps 0.6X / 1.6X, h, the
   gains, the torque limit), used as printed;
 * *completions*: additions beyond the paper that make the method work on the Table 1 robot.
-  Each is a switchable field whose paper value is named in its comment. They take effect only
-  with ``controller.mode = "completed"`` (the default); ``controller.mode = "paper"`` switches
-  every completion to its paper value at once (see :func:`lipwalk_drake.gait.resolve`), so
-  ``--set controller.mode=paper`` runs the paper's method as written on the same scenario.
+  Each is a switchable field declared with :func:`completion`, which holds its paper value
+  (also named in brackets in its comment). They take effect only with ``controller.mode =
+  "completed"`` (the default); ``controller.mode = "paper"`` switches every completion to its
+  paper value at once (:func:`with_paper_values`), so ``--set controller.mode=paper`` runs the
+  paper's method as written on the same scenario.
+
+A setting that can be off is off as a real value: ``null`` (None) for an optional number, False
+for a switch, never a magic number.
+
+:func:`walking_config` is the one home of what the three walking systems run with: these
+configs with the paper values substituted, and the quantities derived from them (the LIP's
+height z0, trigger X and clamps, mu_plan, the vertical task's target). :func:`check_configs`
+rejects values the controller cannot honour.
 """
 
 from __future__ import annotations
 
 import dataclasses as dc
+from typing import Any, TypeVar
+
+from lipwalk_drake.lip import LipModel
+
+PAPER = "paper"
+COMPLETED = "completed"
+
+_C = TypeVar("_C")
+
+
+def completion(default: Any, paper: Any) -> Any:
+    """A completion field: ``default`` is its value with controller.mode = "completed", ``paper``
+    the paper's (kept in the field's metadata for :func:`with_paper_values`)."""
+    return dc.field(default=default, metadata={PAPER: paper})
 
 
 @dc.dataclass
@@ -53,7 +76,7 @@ class PlannerConfig:
     # its velocity taken from the angular momentum about the stance foot, L / (m z0). At Table 2
     # the COM is 4.2 cm ahead of the hip and 0.61 m high; with the hip as LIP point the model
     # builds in ~+0.2 J/kg per step the planner cannot remove, so energy is not controllable.
-    lip_point: str = "com"
+    lip_point: str = completion("com", paper="hip")
     # LIP height z0 of the COM [m] (lip_point = "com"); also the COM-height target of the
     # vertical task when controller.height_task = "com". 0.61 m: the COM height over the stance
     # foot point at Table 2, where the hip stands at H = 0.75 m.
@@ -79,13 +102,14 @@ class PlannerConfig:
     # Floor on the planner's own energy target [J/kg] [0]: the planner tracks
     # max(E_des, e_floor). E = 0 means coming to rest over the foot, a degenerate target for a
     # correct LIP point (a target of exactly 0 stalls and falls); 0.15 keeps the COM moving.
-    e_floor: float = 0.15
-    # Phase s = (x + L')/(L' + X) after which L_des is frozen for the rest of the stance [1.0,
-    # i.e. recomputed up to the step]. 0.3: the energy estimate is settled after the touchdown
-    # transient, and the swing foot's goal no longer moves in the last part of its swing.
-    freeze_phase: float = 0.3
+    e_floor: float = completion(0.15, paper=0.0)
+    # Phase s = (x + L')/(L' + X) after which L_des is frozen for the rest of the stance [null:
+    # never frozen, recomputed every tick up to the step]. 0.3: the energy estimate is settled
+    # after the touchdown transient, and the swing foot's goal no longer moves in the last part
+    # of its swing.
+    freeze_phase: float | None = completion(0.3, paper=None)
     # After the freeze, L_des is re-planned only if the orbit energy moves by more than this
-    # [J/kg] from the value it was planned with [paper: always re-planned]. 0.05: ~5x the LIP
+    # [J/kg] from the value it was planned with [the paper freezes nothing]. 0.05: ~5x the LIP
     # estimate's within-stance drift (the legs' mass makes the orbit energy drift), while a
     # 100 N x 0.1 s push changes it by ~0.2-0.4.
     replan_energy: float = 0.05
@@ -96,19 +120,19 @@ class PlannerConfig:
     # cannot bring the energy down to the target [False]: eq (6) removes
     # g/(2 z0) (L^2 - X^2), so with L limited by friction and reach only an earlier step removes
     # more energy after a forward push. Decided with L_des, up to freeze_phase.
-    adaptive_trigger: bool = True
+    adaptive_trigger: bool = completion(True, paper=False)
     # Closest trigger, as a multiple of X [1]. 0.6: at the fastest gait the swing still has
     # ~T_min = 0.25 s to reach its foothold.
     trigger_min_ratio: float = 0.6
-    # ... and never so close that the stance would last less than this [s] (0: no bound); the
-    # LIP's closed-form solution gives where the point gets in that time. Off: after a forward
-    # push an earlier step is the only way energy comes down (docs/tuning.md).
-    trigger_min_time: float = 0.0
+    # ... and never so close that the stance would last less than this [s] (null: no bound);
+    # the LIP's closed-form solution gives where the point gets in that time. Off: after a
+    # forward push an earlier step is the only way energy comes down (docs/tuning.md).
+    trigger_min_time: float | None = None
     # When the stance switches ["position": when the LIP point reaches X]. "touchdown": when the
     # swing foot's normal force passes touchdown_force once the LIP point is past
     # touchdown_min_ratio * X; switching on position alone fails when the new stance foot has
     # bounced off or not yet arrived.
-    switch: str = "touchdown"
+    switch: str = completion("touchdown", paper="position")
     # Swing-foot normal force that counts as touchdown [N]: ~13% of the 382 N weight, well
     # above contact noise, reached within a few ms of landing.
     touchdown_force: float = 50.0
@@ -116,6 +140,11 @@ class PlannerConfig:
     # switch the stance, and an early landing would shorten the step the planner counted on).
     # 0.9: a landing up to 10 % of X (~2 cm) early changes the next orbit energy by < 0.03 J/kg.
     touchdown_min_ratio: float = 0.9
+    # L' of a new stance (the distance from its foot back to the LIP point, where the paper's
+    # swing curve of eqs 27/28 starts; the step_lengths output) is measured: the LIP point's
+    # position at the switch, -x [False: the L_des the last step was planned with]. A foot
+    # lands where it does, not exactly where it was planned.
+    measured_prev_step: bool = completion(True, paper=False)
     # Catch step [False: the planner only steps forward]: once the LIP point's capture point
     # xi = x + Tc xdot about the stance foot is behind the foot (xi < 0; E < 0 with x < 0, or
     # moving backward with E > 0), the point will never reach the trigger X, only fall back
@@ -126,8 +155,9 @@ class PlannerConfig:
     # before the new foot and walks forward again under the normal law (lip.catch_foothold).
     # L_b is bounded like a forward step, by com_step_max_ratio X (friction |x| < mu z0 at the
     # touchdown; the leg reaches ~0.32 m behind the COM). The touchdown counts once
-    # touchdown_min_ratio of the catch swing's time has passed.
-    catch_step: bool = True
+    # touchdown_min_ratio of the catch swing's time has passed. Only with switch = "touchdown":
+    # the catch step's touchdown is the swing foot's normal force.
+    catch_step: bool = completion(True, paper=False)
     # Orbit energy the catch step aims for about its new foot [J/kg], < 0. -0.05: the LIP
     # estimate scatters by ~0.02 J/kg about a touchdown (the trailing foot's load, the swing
     # leg's momentum), so at -0.05 the point surely turns, sqrt(-2 z0 E / g) = 0.11 m ahead of
@@ -150,43 +180,43 @@ class SwingConfig:
     # the swing foot actually is at lift-off to X + L_des, vertical 16 h s^2 (1-s)^2. The paper's
     # curve asks for ~54 m/s^2 at lift-off after a short step; the smooth one peaks at lift-off
     # and touchdown, where the swing reaction eases the stance foot's friction load.
-    shape: str = "smooth"
+    shape: str = completion("smooth", paper="paper")
     # Depth below the ground [m] the smooth swing target ends at, s = 1 [0]. 0: the descent
     # slope below makes the touchdown sure without aiming into the ground (which lands early).
-    landing_depth: float = 0.0
+    landing_depth: float = completion(0.0, paper=0.0)
     # The smooth target reaches the ground descending at press_slope metres per metre of
     # LIP-point travel and keeps descending beyond s = 1 until touchdown [0: tangent landing,
     # then hold]. 0.15: a 0.1-0.15 m/s vertical landing speed at 0.7-1 m/s of COM speed, so the
     # foot lands at s ~ 1 despite ~1 cm tracking errors (1 cm / 0.12 m/s = 80 ms late at worst)
     # with an impact impulse (38.9 kg x 0.12 m/s ~ 5 N s) the stance leg absorbs.
-    press_slope: float = 0.15
-    # If > 0, the descent slope is instead press_speed / xdot_X per stance [m/s], xdot_X the
+    press_slope: float = completion(0.15, paper=0.0)
+    # If set, the descent slope is instead press_speed / xdot_X per stance [m/s], xdot_X the
     # LIP's speed at the trigger (eqs 3, 4), so the vertical landing speed is the same at every
-    # walking speed [0: fixed press_slope]. Off (measured in docs/tuning.md).
-    press_speed: float = 0.0
+    # walking speed [null: the fixed press_slope]. Off (measured in docs/tuning.md).
+    press_speed: float | None = completion(None, paper=None)
     # Weight-transfer time after touchdown [s] [0]: the new swing foot is held where it is for
     # this long while the new stance leg takes the load. 30 ms: ~1/3 of the contact period
     # 2 pi sqrt(m/k) = 88 ms, enough to unload the trailing foot without a jerk.
-    weight_transfer: float = 0.03
+    weight_transfer: float = completion(0.03, paper=0.0)
     # ... and beyond it, up to weight_transfer_max [s], until the new stance foot's measured
-    # normal force is back above transfer_min_force [N] [0: a fixed weight_transfer]. A hard
+    # normal force is back above transfer_min_force [N] [null: a fixed weight_transfer]. A hard
     # landing rebounds (the contact is a spring: the load dips ~30 ms after the impact), and a
     # swing started in that dip loads a barely loaded stance foot past its cone. 100 N: ~1/4 of
     # the 382 N weight, so the foot's cone mu Fz covers the swing's start-up reaction. 80 ms:
     # less than one contact period (88 ms) past the landing.
-    transfer_min_force: float = 100.0
+    transfer_min_force: float | None = completion(100.0, paper=None)
     weight_transfer_max: float = 0.08
     # ... the normal force taken as extrapolated this far ahead along its last change [s] [0:
     # the measured value], so a force passing 100 N on its way down into the rebound's dip does
     # not end the transfer. Off (measured in docs/tuning.md).
     transfer_force_horizon: float = 0.0
-    # Landing guard [0: off]: while the swing foot's own horizontal progress sigma toward
+    # Landing guard [null: none]: while the swing foot's own horizontal progress sigma toward
     # X + L_des is past guard_start, it may not come below guard_height (1 - sigma) /
     # (1 - guard_start) [m]. A foot slowed down by the friction scaling then lands where it was
     # sent, with little horizontal speed, instead of scuffing down short. 1 cm over the last
     # 20 % of the swing (~4 cm): five times the 2 mm contact penetration, a third of the
     # clearance, so the guard never lifts a foot that is on time.
-    guard_height: float = 0.01
+    guard_height: float | None = completion(0.01, paper=None)
     guard_start: float = 0.8
     # Vertical speed at which a catch step's swing foot (planner.catch_step) reaches the
     # ground and keeps descending until touchdown [m/s]. 0.1: the landing speed press_slope
@@ -202,7 +232,7 @@ class SwingConfig:
     # weight transfer) is then not asked to catch up at a speed whose reaction the stance foot
     # cannot carry. 8 cm: the largest lag of an undisturbed step (so steady walking is
     # unchanged); 4 cm more stop the curve. Sensitive (docs/tuning.md).
-    retime: bool = True
+    retime: bool = completion(True, paper=False)
     retime_lag: float = 0.08
     retime_span: float = 0.04
 
@@ -227,34 +257,34 @@ class ControllerConfig:
     # holds [False: q_ddot = J# P_ddot only]. Eq (36) leaves that row unbalanced: at Table 2 it
     # commands 64.7 rad/s^2 of pitch and its feedback gain has an eigenvalue of -75, so the
     # literal law destabilises for any positive gain. Still no inverse of M.
-    null_space: bool = True
+    null_space: bool = completion(True, paper=False)
     # Track y = P - P_des(x(q)) with the swing targets' dependence on the phase x(q) inside
     # the Jacobian (virtual constraints) [False: P_ddot_des from the LIP's x_ddot = g x / y0].
-    phase_in_jacobian: bool = True
+    phase_in_jacobian: bool = completion(True, paper=False)
     # Vertical task ["hip": hip height H]. "com": the COM height com_height, so the LIP point
     # really stays at its modelled height while the swing leg moves.
-    height_task: str = "com"
+    height_task: str = completion("com", paper="hip")
     # Scale the swing part of the commanded acceleration down (closed form, no M^-1) whenever
-    # the predicted stance-foot |Fx| would pass friction_margin * mu_plan * Fz [0: off].
+    # the predicted stance-foot |Fx| would pass friction_margin * mu_plan * Fz [null: never].
     # 0.92 (0.37 at mu = 0.4): 8 % under the cone for the rigid model's error against the
     # compliant contact (the measured force is one tick old).
-    friction_margin: float = 0.92
+    friction_margin: float | None = completion(0.92, paper=None)
     # Bound the friction cone of the swing scaling also by the measured normal force
     # extrapolated this far ahead along its last change [s] [0: the last measured value]. The
     # measurement is a tick old and the rigid pinned model cannot foresee the contact's own
     # rebound after a landing (the normal force can fall 15 N/ms). 2 ms: two ticks, the age of
     # the measurement when the command acts.
-    normal_force_lookahead: float = 0.002
+    normal_force_lookahead: float = completion(0.002, paper=0.0)
     # Likewise scale the swing part down whenever a predicted torque would pass torque_limit
     # [False], so the saturation does not distort the posture tasks.
-    torque_scaling: bool = True
+    torque_scaling: bool = completion(True, paper=False)
     # The scaling acts on the horizontal swing row only (False) or on both swing rows (True).
     # False: the horizontal swing acceleration is what loads the stance foot's friction.
     scale_vertical: bool = False
     # When the scaling binds, scale the swing foot's own horizontal acceleration (the foot
     # coasts) instead of the phase-coupled row, which still drags the foot along with the LIP
     # point at beta = 0 [False]. Off (measured in docs/tuning.md).
-    coast_swing: bool = False
+    coast_swing: bool = completion(False, paper=False)
     # How the commanded task acceleration is made feasible ["beta": scale the swing row(s) by
     # beta in [0, 1], see friction_margin]. "qp": the whole task acceleration r (all four rows,
     # the phase-coupled swing terms included) is replaced by the feasible one nearest to the
@@ -262,13 +292,13 @@ class ControllerConfig:
     # limit (tau and lambda are affine in r; a 4-variable QP solved by a small active set).
     # "beta_qp": beta, and the "qp" from the beta = 0 command when that is itself infeasible.
     # "beta": the cheapest, and the others walk no more cases (docs/tuning.md).
-    feasibility: str = "beta"
+    feasibility: str = completion("beta", paper="beta")
     # During the weight-transfer time, once the trailing foot has left the ground (its normal
     # force < 1 N) and the command is infeasible, use the nearest feasible whole task
     # acceleration (the "qp" feasibility) [False: no friction or torque check in the
     # transfer]: the landing's rebound can unload the new stance foot inside the transfer while
     # the posture tasks still ask for accelerations its cone cannot carry.
-    transfer_qp: bool = True
+    transfer_qp: bool = completion(True, paper=False)
     # Weights of [theta, height, x_swing, y_swing] deviations in the "qp" feasibility and
     # transfer_qp [-] (larger: kept closer to the command). Posture rows stiff, the horizontal
     # swing gives way first, then the swing height.
@@ -279,3 +309,167 @@ def planning_mu(mu: float, planner: PlannerConfig) -> float:
     """The friction coefficient the plan and the controller count on, min(mu, mu_design) [-]
     (``mu``: the floor's, ``contact.mu``); see ``PlannerConfig.mu_design``."""
     return min(float(mu), float(planner.mu_design))
+
+
+def with_paper_values(config: _C) -> _C:
+    """A copy of ``config`` (a PlannerConfig, SwingConfig or ControllerConfig) with every
+    completion at its paper value (the ``paper`` of its :func:`completion` field)."""
+    paper = {f.name: f.metadata[PAPER] for f in dc.fields(config) if PAPER in f.metadata}
+    return dc.replace(config, **paper)
+
+
+def lip_model(planner: PlannerConfig, mu: float) -> LipModel:
+    """The LIP ``planner`` plans with on a floor of friction ``mu`` [-] (``contact.mu``).
+
+    ``planner`` as the planner runs it (paper values substituted, :func:`walking_config`).
+    Hip (the paper): z0 = H, X = trigger_ratio mu_plan H (eq 11), clamps step_min_ratio and
+    step_max_ratio (eq 18). COM: z0 = com_height, X = ratio mu_plan z0 with the ratio scheduled
+    on the energy target max(e_des, e_floor) (see ``com_trigger_ratio``), the COM clamps.
+    """
+    pl = planner
+    mu = planning_mu(mu, pl)
+    if pl.lip_point == "hip":
+        X = pl.trigger_ratio * mu * pl.height
+        return LipModel("hip", pl.height, X, pl.step_min_ratio, pl.step_max_ratio, mu)
+    if pl.lip_point != "com":
+        raise ValueError(f"planner.lip_point = {pl.lip_point!r}: one of 'hip', 'com'")
+    e_t = max(pl.e_des, pl.e_floor)
+    e_lo, e_hi = pl.e_floor, pl.trigger_schedule_energy
+    w = 1.0 if e_hi <= e_lo else min(max((e_t - e_lo) / (e_hi - e_lo), 0.0), 1.0)
+    ratio = pl.com_trigger_ratio_slow + w * (pl.com_trigger_ratio - pl.com_trigger_ratio_slow)
+    X = ratio * mu * pl.com_height
+    return LipModel("com", pl.com_height, X, pl.com_step_min_ratio, pl.com_step_max_ratio, mu)
+
+
+@dc.dataclass(frozen=True)
+class WalkingConfig:
+    """What the three walking systems run with (:func:`walking_config`).
+
+    ``planner``, ``swing`` and ``controller`` are the scenario's configs as the systems honour
+    them: with controller.mode = "paper" every completion at its paper value, and no catch step
+    without touchdown switching. ``lip`` is the LIP they plan with (z0, X, clamps, mu_plan).
+    """
+
+    planner: PlannerConfig
+    swing: SwingConfig
+    controller: ControllerConfig
+    lip: LipModel
+    # The vertical task's target [m] over the stance foot: com_height (controller.height_task
+    # "com") or the hip height H of eq (20).
+    height_target: float
+
+
+def walking_config(
+    planner: PlannerConfig, swing: SwingConfig, controller: ControllerConfig, mu: float
+) -> WalkingConfig:
+    """The :class:`WalkingConfig` of a scenario's ``planner``, ``swing`` and ``controller`` on a
+    floor of friction ``mu`` [-] (``contact.mu``), checked by :func:`check_configs`.
+
+    Raises:
+        ValueError: controller.mode is not a walking controller ("hold").
+    """
+    if controller.mode not in (PAPER, COMPLETED):
+        raise ValueError(
+            f"controller.mode = {controller.mode!r} has no walking controller: "
+            f"one of {PAPER!r}, {COMPLETED!r}"
+        )
+    if controller.mode == PAPER:
+        planner, swing, controller = map(with_paper_values, (planner, swing, controller))
+    if planner.catch_step and planner.switch != "touchdown":
+        planner = dc.replace(planner, catch_step=False)
+    height = planner.com_height if controller.height_task == "com" else planner.height
+    return WalkingConfig(planner, swing, controller, lip_model(planner, mu), height)
+
+
+def _check(cond: bool, field: str, value: object, limit: str) -> None:
+    if not cond:
+        raise ValueError(f"{field} = {value!r} is out of range: {limit}")
+
+
+def check_configs(
+    planner: PlannerConfig, swing: SwingConfig, controller: ControllerConfig, mu: float
+) -> None:
+    """Reject planner, swing and controller values the walking controller cannot honour (on a
+    floor of friction ``mu``, ``contact.mu``), naming the field, its value and the limit.
+
+    Raises:
+        ValueError: "<field> = <value> is out of range: <limit>", for the first offending field.
+    """
+    from lipwalk_drake import lip
+    from lipwalk_drake.model import LEG_LENGTH, leg_reach
+
+    pl, sw, ct = planner, swing, controller
+    _check(
+        0 < pl.height < LEG_LENGTH,
+        "planner.height",
+        pl.height,
+        f"must be in (0, {LEG_LENGTH}) m, the stretched leg",
+    )
+    _check(pl.t_min > 0, "planner.t_min", pl.t_min, "must be > 0 s")
+    _check(pl.trigger_ratio > 0, "planner.trigger_ratio", pl.trigger_ratio, "must be > 0")
+    _check(
+        0 < pl.step_min_ratio <= pl.step_max_ratio,
+        "planner.step_min_ratio",
+        pl.step_min_ratio,
+        f"must be in (0, step_max_ratio = {pl.step_max_ratio}]",
+    )
+    _check(pl.mu_design > 0, "planner.mu_design", pl.mu_design, "must be > 0")
+    mu_plan = planning_mu(mu, pl)
+    x_trig = lip.step_trigger(mu_plan, pl.height, pl.trigger_ratio)
+    e_max = lip.e_max(x_trig, pl.t_min, pl.height)
+    _check(
+        0 <= pl.e_des <= e_max,
+        "planner.e_des",
+        pl.e_des,
+        f"must be in [0, E_max = {e_max:.4f}] J/kg (eq 12 with X = {x_trig:.4f} m, "
+        f"T_min = {pl.t_min} s, y0 = {pl.height} m)",
+    )
+    reach = leg_reach(pl.height)
+    longest = pl.step_max_ratio * x_trig
+    _check(
+        longest <= reach,
+        "planner.step_max_ratio",
+        pl.step_max_ratio,
+        f"the longest step {pl.step_max_ratio} X = {longest:.3f} m (X with mu_plan = "
+        f"min(contact.mu, planner.mu_design) = {mu_plan:g}) must be within the leg's reach "
+        f"sqrt(0.8^2 - H^2) = {reach:.3f} m (lower planner.mu_design or the ratio)",
+    )
+    for field, value, options in (
+        ("planner.lip_point", pl.lip_point, ("hip", "com")),
+        ("planner.switch", pl.switch, ("position", "touchdown")),
+        ("swing.shape", sw.shape, ("paper", "smooth")),
+        ("controller.mode", ct.mode, (PAPER, COMPLETED, "hold")),
+        ("controller.height_task", ct.height_task, ("hip", "com")),
+        ("controller.feasibility", ct.feasibility, ("beta", "qp", "beta_qp")),
+    ):
+        _check(value in options, field, value, f"one of {options}")
+    if ct.mode == COMPLETED and pl.lip_point == "com":
+        com = lip_model(pl, mu)
+        _check(
+            com.hi * com.X <= reach + 0.05,
+            "planner.com_step_max_ratio",
+            pl.com_step_max_ratio,
+            f"the longest step {com.hi} X = {com.hi * com.X:.3f} m of the COM LIP (X = "
+            f"{com.X:.4f} m) must be within the leg's reach {reach:.3f} m (+0.05 m COM lead)",
+        )
+    _check(pl.catch_energy < 0, "planner.catch_energy", pl.catch_energy, "must be < 0 J/kg")
+    for field, value, unit, off in (
+        ("planner.trigger_min_time", pl.trigger_min_time, "s", "no bound"),
+        ("swing.press_speed", sw.press_speed, "m/s", "the fixed press_slope"),
+        ("swing.transfer_min_force", sw.transfer_min_force, "N", "a fixed weight_transfer"),
+        ("swing.guard_height", sw.guard_height, "m", "no landing guard"),
+        ("controller.friction_margin", ct.friction_margin, "", "no friction limit"),
+    ):
+        off_note = f"must be > 0{' ' + unit if unit else ''}, or null for {off}"
+        _check(value is None or value > 0, field, value, off_note)
+    for field, value in (
+        ("swing.transfer_force_horizon", sw.transfer_force_horizon),
+        ("controller.normal_force_lookahead", ct.normal_force_lookahead),
+    ):
+        _check(value >= 0, field, value, "must be >= 0 s (0: the measured value)")
+    _check(sw.clearance > 0, "swing.clearance", sw.clearance, "must be > 0 m")
+    for name in ("kp", "kd"):
+        g = getattr(ct, name)
+        _check(len(g) == 4, f"controller.{name}", g, "4 values: theta, y_hip, x_swing, y_swing")
+        _check(all(x > 0 for x in g), f"controller.{name}", g, "every gain must be > 0")
+    _check(ct.torque_limit > 0, "controller.torque_limit", ct.torque_limit, "must be > 0 N*m")

@@ -18,7 +18,10 @@ from lipwalk_drake.control_config import (
     ControllerConfig,
     PlannerConfig,
     SwingConfig,
+    WalkingConfig,
+    check_configs,
     planning_mu,
+    walking_config,
 )
 from lipwalk_drake.resources import data_dir
 
@@ -39,6 +42,7 @@ __all__ = [
     "apply_overrides",
     "dump_scenario",
     "load_scenario",
+    "walking_config_of",
 ]
 
 DIAGRAMS_DIR = data_dir("diagrams")
@@ -402,8 +406,38 @@ def _dump_plain(data: object) -> str:
 
 
 def dump_scenario(scenario: Scenario) -> str:
-    """The scenario as YAML text (every field, as run)."""
-    return yaml_dump_typed(scenario)
+    """The scenario as YAML text (every field, as run), which loads back to the same scenario.
+
+    Drake's writer leaves out an optional field that is None (an optional setting that is
+    off); it is written here as ``null``, in its place: left out, it would load back as its
+    default (e.g. planner.freeze_phase = 0.3 for an unfrozen plan).
+    """
+    return _with_nulls(yaml_dump_typed(scenario).splitlines(), scenario, "") + "\n"
+
+
+def _with_nulls(lines: list[str], obj: object, indent: str) -> str:
+    """``lines`` (Drake's dump of dataclass ``obj``, keys at ``indent``) with ``name: null``
+    written for each None field of ``obj`` and of its dataclass fields, in schema order."""
+    names = [f.name for f in dc.fields(obj)]
+    for i, name in enumerate(names):
+        value = getattr(obj, name)
+        starts = {m: k for k, line in enumerate(lines) if (m := _key(line, indent)) is not None}
+        if value is None:
+            later = [starts[n] for n in names[i + 1 :] if n in starts]
+            lines.insert(min(later, default=len(lines)), f"{indent}{name}: null")
+        elif dc.is_dataclass(value) and name in starts:
+            k = starts[name] + 1
+            end = min([j for j in starts.values() if j >= k], default=len(lines))
+            lines[k:end] = _with_nulls(lines[k:end], value, indent + "  ").splitlines()
+    return "\n".join(lines)
+
+
+def _key(line: str, indent: str) -> str | None:
+    """The mapping key ``line`` starts at exactly ``indent``, else None."""
+    if not line.startswith(indent) or line[len(indent) : len(indent) + 1] in (" ", "-", ""):
+        return None
+    key, sep, _ = line[len(indent) :].partition(":")
+    return key if sep and key.isidentifier() else None
 
 
 def scenario_dict(scenario: Scenario) -> dict:
@@ -428,14 +462,25 @@ def _check_finite(obj: object, path: str) -> None:
         _check(math.isfinite(obj), path, obj, "must be finite")
 
 
+def walking_config_of(scenario: Scenario) -> WalkingConfig:
+    """What the walking systems run with in ``scenario``: its planner, swing and controller
+    settings as the systems honour them and the LIP they plan with on its floor
+    (:func:`lipwalk_drake.control_config.walking_config`).
+
+    Raises:
+        ValueError: controller.mode is "hold" (no walking controller).
+    """
+    s = scenario
+    return walking_config(s.planner, s.swing, s.controller, s.contact.mu)
+
+
 def validate(s: Scenario) -> None:
     """Reject values the simulation cannot honour, naming the field, its value and the limit.
 
     Raises:
         ScenarioError: on the first offending field.
     """
-    from lipwalk_drake import lip  # floor 0, no Drake
-    from lipwalk_drake.model import LEG_LENGTH, NQ, NV, leg_reach
+    from lipwalk_drake.model import NQ, NV
 
     _check_finite(s, "")
 
@@ -485,53 +530,10 @@ def validate(s: Scenario) -> None:
             _check(math.isfinite(v), f"pushes[{i}].{name}", v, "must be finite")
     _check(len(s.initial.q) in (0, NQ), "initial.q", s.initial.q, f"empty or {NQ} values")
     _check(len(s.initial.v) in (0, NV), "initial.v", s.initial.v, f"empty or {NV} values")
-    pl = s.planner
-    _check(
-        0 < pl.height < LEG_LENGTH,
-        "planner.height",
-        pl.height,
-        f"must be in (0, {LEG_LENGTH}) m, the stretched leg",
-    )
-    _check(pl.t_min > 0, "planner.t_min", pl.t_min, "must be > 0 s")
-    _check(pl.trigger_ratio > 0, "planner.trigger_ratio", pl.trigger_ratio, "must be > 0")
-    _check(
-        0 < pl.step_min_ratio <= pl.step_max_ratio,
-        "planner.step_min_ratio",
-        pl.step_min_ratio,
-        f"must be in (0, step_max_ratio = {pl.step_max_ratio}]",
-    )
-    _check(pl.mu_design > 0, "planner.mu_design", pl.mu_design, "must be > 0")
-    mu_plan = planning_mu(c.mu, pl)
-    x_trig = lip.step_trigger(mu_plan, pl.height, pl.trigger_ratio)
-    e_max = lip.e_max(x_trig, pl.t_min, pl.height)
-    _check(
-        0 <= pl.e_des <= e_max,
-        "planner.e_des",
-        pl.e_des,
-        f"must be in [0, E_max = {e_max:.4f}] J/kg (eq 12 with X = {x_trig:.4f} m, "
-        f"T_min = {pl.t_min} s, y0 = {pl.height} m)",
-    )
-    reach = leg_reach(pl.height)
-    longest = pl.step_max_ratio * x_trig
-    _check(
-        longest <= reach,
-        "planner.step_max_ratio",
-        pl.step_max_ratio,
-        f"the longest step {pl.step_max_ratio} X = {longest:.3f} m (X with mu_plan = "
-        f"min(contact.mu, planner.mu_design) = {mu_plan:g}) must be within the leg's reach "
-        f"sqrt(0.8^2 - H^2) = {reach:.3f} m (lower planner.mu_design or the ratio)",
-    )
-    _check(s.swing.clearance > 0, "swing.clearance", s.swing.clearance, "must be > 0 m")
-    shapes = ("paper", "smooth")
-    _check(s.swing.shape in shapes, "swing.shape", s.swing.shape, f"one of {shapes}")
-    ct = s.controller
-    modes = ("paper", "completed", "hold")
-    _check(ct.mode in modes, "controller.mode", ct.mode, f"one of {modes}")
-    for name in ("kp", "kd"):
-        g = getattr(ct, name)
-        _check(len(g) == 4, f"controller.{name}", g, "4 values: theta, y_hip, x_swing, y_swing")
-        _check(all(x > 0 for x in g), f"controller.{name}", g, "every gain must be > 0")
-    _check(ct.torque_limit > 0, "controller.torque_limit", ct.torque_limit, "must be > 0 N*m")
+    try:
+        check_configs(s.planner, s.swing, s.controller, c.mu)
+    except ValueError as err:
+        raise ScenarioError(str(err)) from None
     _check(
         s.output.meshcat_port == 0 or 1024 <= s.output.meshcat_port <= 65535,
         "output.meshcat_port",

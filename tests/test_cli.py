@@ -435,13 +435,15 @@ def test_show_config_prints_every_field_resolved_and_loads_back(tmp_path):
 
     from lipwalk_drake.scenario import Scenario, load_scenario
 
-    proc = lipwalk("show-config", "paper_edes0", "--set", "contact.mu=0.35")
+    sets = ["contact.mu=0.35", "planner.freeze_phase=null"]  # an optional setting off
+    proc = lipwalk("show-config", "paper_edes0", *(a for o in sets for a in ("--set", o)))
     assert proc.returncode == 0, proc.stderr
     path = tmp_path / "resolved.yaml"
     path.write_text(proc.stdout)
     again = load_scenario(path)
-    assert again == load_scenario("paper_edes0", ["contact.mu=0.35"])
+    assert again == load_scenario("paper_edes0", sets)
     assert again.contact.mu == 0.35 and again.planner.e_des == 0.0
+    assert again.planner.freeze_phase is None  # written as null, not left to its default
 
     def leaves(cls, prefix=""):
         for f in dc.fields(cls):

@@ -34,7 +34,6 @@ FLOORS: dict[str, int] = {
     "lipwalk_drake.model": 1,
     "lipwalk_drake.control_config": 1,
     "lipwalk_drake.scenario": 1,
-    "lipwalk_drake.gait": 1,
     "lipwalk_drake.dynamics": 1,
     "lipwalk_drake.control.*": 1,  # the controller's math, one concept per module (DESIGN.md)
     # floor 2: LeafSystems

@@ -68,11 +68,12 @@ def scenario():
 
 
 def test_lip_prediction_is_the_deadbeat_cycle(scenario):
-    from lipwalk_drake.gait import resolve
+    from lipwalk_drake.scenario import walking_config_of
 
-    g = resolve(scenario)
+    cfg = walking_config_of(scenario)
+    g = cfg.lip
     p = lc.lip_prediction(scenario)
-    target = max(scenario.planner.e_des, g.e_floor)
+    target = max(scenario.planner.e_des, cfg.planner.e_floor)
     # unclamped eq (18): E+ = E_des whatever E, so the fixed point is E_des, slope 0,
     # L_des = X (foot-to-foot 2X) and the period is eq (45) from -X to X.
     assert p["energy"] == pytest.approx(target)

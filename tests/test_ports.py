@@ -81,19 +81,18 @@ TARGET_BLOCKS = {
 
 @pytest.fixture(scope="module")
 def systems(plant_and_context):
-    from lipwalk_drake.gait import resolve
-    from lipwalk_drake.scenario import load_scenario
+    from lipwalk_drake.scenario import load_scenario, walking_config_of
     from lipwalk_drake.systems.controller import TaskSpaceController
     from lipwalk_drake.systems.planner import LipFootPlacementPlanner
     from lipwalk_drake.systems.swing_source import SwingTrajectorySource
 
     plant = plant_and_context[0]
-    gait = resolve(load_scenario("paper_edes05", ["output.meshcat=false"]))
+    c = walking_config_of(load_scenario("paper_edes05", ["output.meshcat=false"]))
     q0 = np.array([0.0, 0.78, 0.0, 0.2, 0.0, -0.2, 0.0])
     return (
-        LipFootPlacementPlanner(plant, gait, q0, 0.001),
-        SwingTrajectorySource(plant, gait),
-        TaskSpaceController(plant, gait, 0.001),
+        LipFootPlacementPlanner(plant, c.planner, c.swing, c.lip, q0, 0.001),
+        SwingTrajectorySource(plant, c.swing, c.lip, c.height_target, c.planner.t_min),
+        TaskSpaceController(plant, c.controller, c.lip, c.swing.weight_transfer, 0.001),
     )
 
 
@@ -167,14 +166,13 @@ def test_views_reject_unknown_names_and_wrong_sizes():
 
 def test_the_planner_writes_its_initial_state_at_the_documented_index():
     """initial_state through the view lands where readers of the raw vector expect it."""
-    from lipwalk_drake.gait import resolve
-    from lipwalk_drake.scenario import load_scenario
+    from lipwalk_drake.scenario import load_scenario, walking_config_of
     from lipwalk_drake.systems.planner import initial_state
 
-    gait = resolve(load_scenario("paper_edes05", ["output.meshcat=false"]))
-    s = initial_state(np.array([0.0, 0.78, 0.0, 0.2, 0.0, -0.2, 0.0]), gait)
+    c = walking_config_of(load_scenario("paper_edes05", ["output.meshcat=false"]))
+    s = initial_state(np.array([0.0, 0.78, 0.0, 0.2, 0.0, -0.2, 0.0]), c.planner, c.lip)
     assert s.shape == (PLAN_STATE_SIZE,)
     assert s[PLAN_STATE_INDEX["t_touchdown"]] == -1.0
     assert s[PLAN_STATE_INDEX["swing_rate"]] == 1.0
-    assert s[PLAN_STATE_INDEX["L_prev"]] == gait.X
+    assert s[PLAN_STATE_INDEX["L_prev"]] == c.lip.X
     assert s[PLAN_STATE_INDEX["steps"]] == 0.0

@@ -100,6 +100,14 @@ def test_bad_overrides_name_the_field(override, words):
         ("controller.kp=[1, 2, 0, 4]", "controller.kp"),
         ("pushes=[{duration: -1}]", "pushes[0].duration"),
         ("planner.mu_design=0", "planner.mu_design"),
+        ("planner.lip_point=knee", "planner.lip_point"),
+        ("planner.switch=early", "planner.switch"),
+        ("controller.height_task=knee", "controller.height_task"),
+        ("controller.feasibility=lp", "controller.feasibility"),
+        ("planner.catch_energy=0", "planner.catch_energy"),
+        ("planner.com_step_max_ratio=2.0", "planner.com_step_max_ratio"),
+        ("swing.transfer_force_horizon=-0.001", "swing.transfer_force_horizon"),
+        ("controller.normal_force_lookahead=-0.001", "controller.normal_force_lookahead"),
     ],
 )
 def test_out_of_range_values_name_field_value_and_limit(override, field):
@@ -223,20 +231,23 @@ def test_any_floor_friction_is_a_valid_scenario(mu):
 
 
 def test_more_friction_leaves_the_plan_as_it_is():
-    """The plan counts on min(mu, mu_design): above it the gait is the one at mu_design (same
-    trigger, clamps and friction limit); below it, the trigger shrinks in proportion (eq 11)."""
-    from lipwalk_drake.gait import resolve
+    """The plan counts on min(mu, mu_design): above it the walking settings are the ones at
+    mu_design (same trigger, clamps and friction the controller's limit scales with); below
+    it, the trigger shrinks in proportion (eq 11)."""
+    from lipwalk_drake.scenario import walking_config_of
 
-    def gait(mu):
-        return resolve(load_scenario(DIAGRAMS / "paper_edes05.yaml", [f"contact.mu={mu}"]))
+    def settings(mu):
+        return walking_config_of(
+            load_scenario(DIAGRAMS / "paper_edes05.yaml", [f"contact.mu={mu}"])
+        )
 
-    base = gait(0.4)
-    assert base.mu == 0.4
+    base = settings(0.4)
+    assert base.lip.mu == 0.4
     for mu in (0.41, 0.6, 1.0):
-        assert gait(mu) == base
-    low = gait(0.36)
-    assert low.X == pytest.approx(base.X * 0.36 / 0.4, rel=1e-12)
-    assert low.friction_limit == pytest.approx(base.friction_limit * 0.36 / 0.4, rel=1e-12)
+        assert settings(mu) == base
+    low = settings(0.36)
+    assert low.lip.X == pytest.approx(base.lip.X * 0.36 / 0.4, rel=1e-12)
+    assert low.lip.mu == pytest.approx(0.36, rel=1e-12)
 
 
 def test_a_plan_counting_on_more_friction_than_the_reach_allows_names_the_ratio():
@@ -248,15 +259,51 @@ def test_a_plan_counting_on_more_friction_than_the_reach_allows_names_the_ratio(
     assert "0.360 m" in message and "0.278 m" in message and "mu_design" in message
 
 
-def test_off_is_none_not_a_magic_number():
-    """Issue 12 item 7: a completion that is off is None in the resolved gait (the paper
-    re-plans every tick and has no friction limit), not a sentinel such as 1e9 or 0."""
-    from lipwalk_drake.gait import resolve
+@pytest.mark.parametrize(
+    "override, off",
+    [
+        ("planner.trigger_min_time=0", "no bound"),
+        ("swing.press_speed=0", "the fixed press_slope"),
+        ("swing.transfer_min_force=0", "a fixed weight_transfer"),
+        ("swing.guard_height=0", "no landing guard"),
+        ("controller.friction_margin=0", "no friction limit"),
+        ("controller.friction_margin=-0.5", "no friction limit"),
+    ],
+)
+def test_zero_is_not_off_the_message_says_null_is(override, off):
+    """Issue 12 item 7: a setting that can be off is off as null, not as a magic 0; the old
+    spelling is rejected (it would otherwise mean a zero force, height or margin) and the
+    message names the real "off"."""
+    with pytest.raises(ScenarioError) as err:
+        load_scenario(DIAGRAMS / "paper_edes05.yaml", [override])
+    field = override.split("=")[0]
+    assert str(err.value).startswith(f"{field} = ")
+    assert "out of range" in str(err.value) and f"or null for {off}" in str(err.value)
 
-    paper = resolve(load_scenario(DIAGRAMS / "paper_edes05.yaml", ["controller.mode=paper"]))
-    assert paper.freeze_phase is None and paper.replan_energy is None
-    assert paper.friction_limit is None
-    off = resolve(load_scenario(DIAGRAMS / "paper_edes05.yaml", ["controller.friction_margin=0"]))
-    assert off.friction_limit is None
-    on = resolve(load_scenario(DIAGRAMS / "paper_edes05.yaml"))
-    assert on.freeze_phase == 0.3 and on.friction_limit == pytest.approx(0.92 * 0.4)
+
+@pytest.mark.parametrize(
+    "override",
+    [
+        "planner.freeze_phase=null",
+        "planner.trigger_min_time=0.2",
+        "swing.press_speed=0.12",
+        "swing.transfer_min_force=null",
+        "swing.guard_height=~",
+        "controller.friction_margin=null",
+    ],
+)
+def test_off_is_null_in_overrides_files_and_dumps(override, tmp_path):
+    """An optional setting set to null (or ~) or to a number, by --set or in a file, is None or
+    that number in the scenario, and the scenario's dump (show-config, the sweep workers'
+    transport) loads back to the same scenario, None included."""
+    import yaml
+
+    field, value = override.split("=")
+    section, name = field.split(".")
+    expect = yaml.safe_load(value)
+    s = load_scenario(DIAGRAMS / "paper_edes05.yaml", [override])
+    assert getattr(getattr(s, section), name) == expect
+    assert load_scenario_text(dump_scenario(s)) == s
+    f = tmp_path / "s.yaml"
+    f.write_text(f"name: s\n{section}:\n  {name}: {value}\n")
+    assert getattr(getattr(load_scenario(f), section), name) == expect

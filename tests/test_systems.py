@@ -16,8 +16,7 @@ import math
 import numpy as np
 import pytest
 
-from lipwalk_drake.gait import resolve
-from lipwalk_drake.scenario import load_scenario
+from lipwalk_drake.scenario import load_scenario, walking_config_of
 from lipwalk_drake.systems.controller import TaskSpaceController
 from lipwalk_drake.systems.planner import LipFootPlacementPlanner, initial_state
 from lipwalk_drake.systems.ports import TASK_TARGETS_SIZE, PlanState, TaskTargets
@@ -35,8 +34,9 @@ def plant(plant_and_context):
     return plant_and_context[0]
 
 
-def _gait(mode: str, *overrides: str):
-    return resolve(
+def _cfg(mode: str, *overrides: str):
+    """The walking settings of paper_edes05 in ``mode`` (paper values substituted in "paper")."""
+    return walking_config_of(
         load_scenario(
             "paper_edes05", [f"controller.mode={mode}", "output.meshcat=false", *overrides]
         )
@@ -59,8 +59,8 @@ def _com_x(x_hip: float, hip_r: float, hip_l: float) -> float:
     return x_hip - M_LINK * 0.8 * (math.sin(hip_r) + math.sin(hip_l)) / M_TOTAL
 
 
-def _plan_state(gait, **fields: float) -> np.ndarray:
-    s = initial_state(_q(0.0, 0.8, 0.0, 0.0), gait)
+def _plan_state(cfg, **fields: float) -> np.ndarray:
+    s = initial_state(_q(0.0, 0.8, 0.0, 0.0), cfg.planner, cfg.lip)
     p = PlanState(s)
     p.t_touchdown = -1.0
     p.transfer_hold = 0.0
@@ -74,8 +74,8 @@ def _plan_state(gait, **fields: float) -> np.ndarray:
 # --- planner -------------------------------------------------------------------------------------
 
 
-def _planner(plant, gait, s: np.ndarray, q: np.ndarray, v: np.ndarray, forces, t: float = 1.25):
-    planner = LipFootPlacementPlanner(plant, gait, q, DT)
+def _planner(plant, cfg, s: np.ndarray, q: np.ndarray, v: np.ndarray, forces, t: float = 1.25):
+    planner = LipFootPlacementPlanner(plant, cfg.planner, cfg.swing, cfg.lip, q, DT)
     ctx = planner.CreateDefaultContext()
     ctx.SetTime(t)
     ctx.get_mutable_discrete_state_vector().SetFromVector(s)
@@ -94,9 +94,9 @@ def test_planner_switches_stance_when_the_hip_reaches_the_trigger(plant, ahead):
     stance flips to the other leg, whose foot point becomes the stance foot, the step count
     increments and the new stance starts at x_start = -(distance from the new foot to the hip);
     just short of X nothing switches."""
-    g = _gait("paper")
+    g = _cfg("paper")
     X = 0.5 * 0.4 * 0.75  # eq (11): 0.5 mu H
-    assert g.X == pytest.approx(X, rel=1e-12)
+    assert g.lip.X == pytest.approx(X, rel=1e-12)
     # right (stance) foot behind the hip by exactly X (+-1 mm), left foot 0.2 m ahead
     d = X + (1e-3 if ahead else -1e-3)
     hip_r, hip_l = math.asin(d / (2 * L)), -math.asin(0.2 / (2 * L))
@@ -128,9 +128,9 @@ def test_planner_foot_placement_is_eq15_clamped_by_eq18(plant, xd, case):
     """L_des = sqrt(2 y0/g (E - E_des) + X^2) (eq 15), clamped to [0.6 X, 1.6 X] (eq 18), with
     E = xd^2/2 - g x^2/(2 y0) (eq 3) of the hip about the stance foot, y0 = H = 0.75 m, E_des
     from the desired_orbit_energy input; the trigger stays X (no adaptive trigger)."""
-    g = _gait("paper")
+    g = _cfg("paper")
     y0, X, e_des = 0.75, 0.5 * 0.4 * 0.75, 0.3
-    assert (g.lo, g.hi, g.z0) == (0.6, 1.6, 0.75)
+    assert (g.lip.lo, g.lip.hi, g.lip.z0) == (0.6, 1.6, 0.75)
     x = 0.04  # hip 4 cm ahead of the right foot
     hip_r = math.asin(x / (2 * L))
     xh, zh = 2.0, 0.8 * math.cos(hip_r)
@@ -172,8 +172,9 @@ def test_planner_touchdown_switch_needs_the_swing_foots_normal_force(plant, fz_s
     stance switches when the swing foot's normal force exceeds touchdown_force (50 N), not
     below it. The new stance's x_start is the COM relative to the new foot, L' = -x_start; the
     weight transfer starts (transfer_hold = 1) and the swing phase is reset."""
-    g = _gait("completed")
-    assert (g.switch, g.lip_point, g.touchdown_force, g.touchdown_min_ratio) == (
+    g = _cfg("completed")
+    pl = g.planner
+    assert (pl.switch, g.lip.point, pl.touchdown_force, pl.touchdown_min_ratio) == (
         "touchdown",
         "com",
         50.0,
@@ -207,8 +208,8 @@ def test_planner_touchdown_switch_needs_the_swing_foots_normal_force(plant, fz_s
 # --- swing trajectory source ---------------------------------------------------------------------
 
 
-def _swing(plant, gait, s: np.ndarray, q: np.ndarray, v: np.ndarray, t: float = 1.0):
-    src = SwingTrajectorySource(plant, gait)
+def _swing(plant, cfg, s: np.ndarray, q: np.ndarray, v: np.ndarray, t: float = 1.0):
+    src = SwingTrajectorySource(plant, cfg.swing, cfg.lip, cfg.height_target, cfg.planner.t_min)
     ctx = src.CreateDefaultContext()
     ctx.SetTime(t)
     src.GetInputPort("plant_state").FixValue(ctx, np.concatenate([q, v]))
@@ -221,9 +222,9 @@ def test_swing_source_follows_the_paper_curve_eqs27_28(plant, x):
     """Paper swing curve of the hip position x in S: x <= 0: x_sw = (L' + X) sin(pi x/(2L')),
     y_sw = h/2 (1 + cos(pi x/L')); x > 0 the same with X, L_des; time derivatives by the chain
     rule with xdot and the LIP's xddot = g x / H. Posture targets: theta = 0, y_hip = H."""
-    g = _gait("paper")
+    g = _cfg("paper")
     X, H, h = 0.5 * 0.4 * 0.75, 0.75, 0.03
-    assert g.clearance == h
+    assert g.swing.clearance == h
     Lp, Ld, xd = 0.13, 0.17, 0.45
     hip_r = math.asin(x / (2 * L))  # x = x_hip - foot_x = 0.8 sin(hip_r)
     xh, zh = 3.0, 0.8 * math.cos(hip_r)
@@ -261,9 +262,10 @@ def test_swing_source_smooth_curve_at_half_phase_and_the_weight_transfer(plant):
     1/2 and b'(s) = 3/2: x_sw = (xs0 + X + L)/2, y_sw = ys0/2 + h + slope span/8 (landing
     depth 0), dx_sw/dt = 3/2 (X + L - xs0)/span xdot_com. Inside the weight transfer after a
     touchdown the target is the lift-off point itself."""
-    g = _gait("completed")
+    g = _cfg("completed")
     h, slope = 0.03, 0.15
-    assert (g.shape, g.clearance, g.press_slope, g.landing_depth) == ("smooth", h, slope, 0.0)
+    sw = g.swing
+    assert (sw.shape, sw.clearance, sw.press_slope, sw.landing_depth) == ("smooth", h, slope, 0.0)
     a = 0.05
     xh, zh = 1.0, 2 * L * math.cos(a)
     q = _q(xh, zh, a, -0.3)
@@ -296,7 +298,7 @@ def test_swing_source_smooth_curve_at_half_phase_and_the_weight_transfer(plant):
 def test_swing_source_computes_once_per_context(plant):
     """The three outputs read one cache entry: one computation per change of an input (or of
     the time, which the weight-transfer window reads)."""
-    g = _gait("completed")
+    g = _cfg("completed")
     s = _plan_state(g, stance=0, foot_x_W=-0.1, foot_z_W=0.0)
     src, ctx = _swing(plant, g, s, _q(0.0, 0.78, 0.1, -0.1), np.zeros(7))
     calls = []
@@ -314,8 +316,8 @@ def test_swing_source_computes_once_per_context(plant):
 # --- task-space controller -----------------------------------------------------------------------
 
 
-def _controller(plant, gait, q: np.ndarray, plan: np.ndarray, targets: np.ndarray):
-    ctrl = TaskSpaceController(plant, gait, DT)
+def _controller(plant, cfg, q: np.ndarray, plan: np.ndarray, targets: np.ndarray):
+    ctrl = TaskSpaceController(plant, cfg.controller, cfg.lip, cfg.swing.weight_transfer, DT)
     ctx = ctrl.CreateDefaultContext()
     ctrl.GetInputPort("plant_state").FixValue(ctx, np.concatenate([q, np.zeros(7)]))
     ctrl.GetInputPort("planner_state").FixValue(ctx, plan)
@@ -323,7 +325,7 @@ def _controller(plant, gait, q: np.ndarray, plan: np.ndarray, targets: np.ndarra
     return ctrl, ctx
 
 
-def _static_case(gait, beta: float, phi: float, height: str):
+def _static_case(cfg, beta: float, phi: float, height: str):
     """At rest, upright torso, straight legs: the right (stance) leg at thigh angle beta with
     its foot point at (0.3, 0), the left leg at phi; the targets equal the task positions
     [theta, y_height, x_sw - x_st, y_sw - y_st] (zero task error, zero desired rates). (A
@@ -331,7 +333,7 @@ def _static_case(gait, beta: float, phi: float, height: str):
     sb, cb, sp, cp = math.sin(beta), math.cos(beta), math.sin(phi), math.cos(phi)
     xh, zh = 0.3 + 2 * L * sb, 2 * L * cb
     q = _q(xh, zh, beta, phi)
-    plan = _plan_state(gait, stance=0, foot_x_W=0.3, foot_z_W=0.0)
+    plan = _plan_state(cfg, stance=0, foot_x_W=0.3, foot_z_W=0.0)
     if height == "hip":
         y = zh
     else:  # COM height over the stance foot: torso COM 0.1 m above the hip
@@ -364,7 +366,7 @@ def test_controller_at_zero_task_error_compensates_gravity(plant, beta, phi):
     """Paper controller, at rest with zero task error: qdd = 0, so tau = G (eq 36), the
     gravity torques of :func:`_gravity`. The diagnostics report the stance foot's force
     (0, m_total g) and the unactuated row G_5 (not enforced by the paper's controller)."""
-    g = _gait("paper")
+    g = _cfg("paper")
     ctrl, ctx = _controller(plant, g, *_static_case(g, beta, phi, "hip"))
     tau_hand, g5 = _gravity(beta, phi)
     tau = ctrl.GetOutputPort("actuation").Eval(ctx)
@@ -379,8 +381,8 @@ def test_completed_controller_keeps_the_weight_on_the_stance_foot(plant, beta, p
     the commanded task accelerations are zero, so the COM does not accelerate vertically and
     the predicted normal force is m_total g; the null-space term makes the unactuated row
     vanish (the paper's controller leaves G_5 there), so the torques differ from G."""
-    g = _gait("completed")
-    assert g.null_space and g.height_task == "com"
+    g = _cfg("completed")
+    assert g.controller.null_space and g.controller.height_task == "com"
     ctrl, ctx = _controller(plant, g, *_static_case(g, beta, phi, "com"))
     diag = ctrl.GetOutputPort("diagnostics").Eval(ctx)
     assert diag[0] == 1.0  # beta: nothing to scale
@@ -396,7 +398,7 @@ def test_controller_saturates_each_torque_at_the_limit(plant, beta, phi):
     +-10 N m (both stance joints, 21-40 N m, and the swing hip, 15.4 N m) is clamped to
     exactly +-10 while the swing knee's 3.8 N m passes unchanged; the diagnostics keep the
     model's unclamped residual."""
-    g = _gait("paper", "controller.torque_limit=10.0")
+    g = _cfg("paper", "controller.torque_limit=10.0")
     ctrl, ctx = _controller(plant, g, *_static_case(g, beta, phi, "hip"))
     tau_hand, g5 = _gravity(beta, phi)
     tau = ctrl.GetOutputPort("actuation").Eval(ctx)
@@ -410,7 +412,7 @@ def test_controller_saturates_each_torque_at_the_limit(plant, beta, phi):
 def test_controller_computes_the_law_once_for_both_outputs(plant):
     """actuation and diagnostics read one cache entry: one control-law computation per change
     of what it depends on (an input, the time, the discrete state), none for a second read."""
-    g = _gait("completed")
+    g = _cfg("completed")
     ctrl, ctx = _controller(plant, g, *_static_case(g, 0.15, 0.3, "com"))
     calls = []
     real = ctrl._torques
@@ -432,8 +434,8 @@ def test_controller_computes_the_law_once_for_both_outputs(plant):
 def test_controller_update_keeps_the_last_two_force_samples(plant):
     """The normal-force lookahead's discrete state is [previous sample (4), latest (4)] of the
     foot_forces_W input: each periodic update shifts it by one sample."""
-    g = _gait("completed")
-    assert g.fz_lookahead > 0.0
+    g = _cfg("completed")
+    assert g.controller.normal_force_lookahead > 0.0
     ctrl, ctx = _controller(plant, g, *_static_case(g, 0.15, 0.3, "com"))
     assert np.all(np.isnan(ctx.get_discrete_state_vector().CopyToVector()))
     forces = ctrl.GetInputPort("foot_forces_W")
@@ -448,11 +450,11 @@ def test_controller_update_keeps_the_last_two_force_samples(plant):
 
 
 def test_qp_feasibility_without_a_friction_limit(plant):
-    """controller.friction_margin 0 (no friction limit: None in the gait) with the QP
-    feasibility: at rest with zero task error the command is feasible as it is (flag 1) and
-    the stance foot carries m_total g, as with the limit on."""
-    g = _gait("completed", "controller.feasibility=qp", "controller.friction_margin=0")
-    assert g.friction_limit is None
+    """controller.friction_margin null (no friction limit) with the QP feasibility: at rest
+    with zero task error the command is feasible as it is (flag 1) and the stance foot carries
+    m_total g, as with the limit on."""
+    g = _cfg("completed", "controller.feasibility=qp", "controller.friction_margin=null")
+    assert g.controller.friction_margin is None
     ctrl, ctx = _controller(plant, g, *_static_case(g, 0.15, 0.3, "com"))
     diag = ctrl.GetOutputPort("diagnostics").Eval(ctx)
     assert diag[0] == 1.0

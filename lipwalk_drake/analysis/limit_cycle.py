@@ -149,9 +149,9 @@ def lip_prediction(scenario) -> dict[str, float]:
     """The LIP's own limit cycle for the scenario's planner: fixed point E* [J/kg] of
     :func:`lip.step_to_step`, its derivative lambda [-] there, step length X + L_des [m],
     period (eq 45) [s] and mid-stance speed sqrt(2 E*) [m/s]."""
-    from lipwalk_drake.gait import resolve
+    from lipwalk_drake.scenario import walking_config_of
 
-    g = resolve(scenario)
+    g = walking_config_of(scenario).lip
     target = energy_target(scenario)
     e = target
     for _ in range(200):  # iterate the map to its fixed point

@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from lipwalk_drake import lip, metrics, model
-from lipwalk_drake.control_config import planning_mu
+from lipwalk_drake.control_config import WalkingConfig, planning_mu, walking_config
 
 if TYPE_CHECKING:  # pragma: no cover
     from lipwalk_drake.scenario import Scenario
@@ -63,21 +63,27 @@ class LipGeometry(NamedTuple):
     z0: float  # LIP height [m]
 
 
+def _walking(scenario: Scenario) -> WalkingConfig:
+    """The scenario's walking settings (``scenario.walking_config_of``, through control_config:
+    importing this module loads no Drake)."""
+    s = scenario
+    return walking_config(s.planner, s.swing, s.controller, s.contact.mu)
+
+
 def lip_geometry(scenario: Scenario) -> LipGeometry:
     """The LIP point, step trigger X [m] and LIP height z0 [m] the scenario's planner uses.
 
-    From :func:`lipwalk_drake.gait.resolve` (the COM LIP of the completed controller, or the
-    paper's hip LIP); falls back to the paper's hip, X = trigger_ratio * mu * H, z0 = H (eq 11).
+    From :func:`lipwalk_drake.control_config.walking_config` (the COM LIP of the completed
+    controller, or the paper's hip LIP); without a walking controller (controller.mode "hold")
+    the paper's hip, X = trigger_ratio * mu * H, z0 = H (eq 11).
     """
     pl = scenario.planner
     try:
-        from lipwalk_drake.gait import resolve
-
-        g = resolve(scenario)
-        return LipGeometry(str(g.lip_point), float(g.X), float(g.z0))
-    except Exception:  # noqa: BLE001 - the controller's modules are optional here
+        m = _walking(scenario).lip
+    except ValueError:  # no walking controller
         x = lip.step_trigger(planning_mu(scenario.contact.mu, pl), pl.height, pl.trigger_ratio)
         return LipGeometry("hip", x, pl.height)
+    return LipGeometry(str(m.point), float(m.X), float(m.z0))
 
 
 def lip_reference(
@@ -115,12 +121,11 @@ def e_max_of(scenario: Scenario) -> float:
 
 
 def energy_target(scenario: Scenario) -> float:
-    """The energy the planner tracks [J/kg]: max(planner.e_des, the gait's e_floor)."""
+    """The energy the planner tracks [J/kg]: max(planner.e_des, planner.e_floor as the planner
+    runs it: 0 with controller.mode "paper"; 0 without a walking controller)."""
     try:
-        from lipwalk_drake.gait import resolve
-
-        floor = float(getattr(resolve(scenario), "e_floor", 0.0))
-    except Exception:  # noqa: BLE001 - the controller's modules are optional here
+        floor = float(_walking(scenario).planner.e_floor)
+    except ValueError:  # no walking controller
         floor = 0.0
     return max(float(scenario.planner.e_des), floor)
 

@@ -54,8 +54,9 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
 from lipwalk_drake import model
+from lipwalk_drake.control_config import ControllerConfig
 from lipwalk_drake.dynamics import PAPER_TO_ACTUATOR, UNACTUATED, PinnedStanceDynamics, PinnedTerms
-from lipwalk_drake.gait import Gait
+from lipwalk_drake.lip import LipModel
 from lipwalk_drake.systems.ports import (
     PLAN_STATE_SIZE,
     TASK_TARGETS_SIZE,
@@ -168,19 +169,39 @@ class TaskSpaceController(LeafSystem):
         diagnostics (4): [beta (swing scale), predicted Fx_S, predicted Fz_S [N], unactuated
             residual (M qdd + C qdot + G)_5 [N m]].
     Both outputs read the one ``control_law`` cache entry (:class:`ControlLawValue`).
+
+    Args:
+        controller: the controller's settings as it runs them (paper values substituted).
+        lip_model: the planner's LIP: its point is the phase variable x(q) of the swing
+            targets, its mu_plan the friction the swing scaling counts on.
+        weight_transfer: the weight-transfer time after a touchdown [s] (swing.weight_transfer),
+            in which the pinned model's friction and torque predictions are not used.
+        time_step: the update period [s] of the normal-force history (0: no history).
     """
 
-    def __init__(self, plant: MultibodyPlant, gait: Gait, time_step: float = 0.0) -> None:
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        controller: ControllerConfig,
+        lip_model: LipModel,
+        weight_transfer: float,
+        time_step: float = 0.0,
+    ) -> None:
         super().__init__()
         self.set_name("task_space_controller")
-        self._g = gait
+        cfg = self._cfg = controller
         self._plant = plant
-        self._kp = np.array(gait.kp)
-        self._kd = np.array(gait.kd)
-        self._kp_l, self._kd_l = list(gait.kp), list(gait.kd)
-        self._lim = gait.torque_limit
-        self._use_com = gait.height_task == "com" or (
-            gait.lip_point == "com" and gait.phase_in_jacobian
+        self._lip_point = lip_model.point
+        self._transfer_time = weight_transfer
+        # |Fx|/Fz limit of the feasibility checks [-]; None: no friction limit.
+        margin = cfg.friction_margin
+        self._mu_limit = None if margin is None else margin * lip_model.mu
+        self._kp = np.array(cfg.kp)
+        self._kd = np.array(cfg.kd)
+        self._kp_l, self._kd_l = list(cfg.kp), list(cfg.kd)
+        self._lim = cfg.torque_limit
+        self._use_com = cfg.height_task == "com" or (
+            lip_model.point == "com" and cfg.phase_in_jacobian
         )
         self._world = plant.world_frame()
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
@@ -196,7 +217,7 @@ class TaskSpaceController(LeafSystem):
             self._forces_in.ticket(),
             self.time_ticket(),
         }
-        self._fz_rate = gait.fz_lookahead > 0.0 and time_step > 0.0
+        self._fz_rate = cfg.normal_force_lookahead > 0.0 and time_step > 0.0
         if self._fz_rate:
             # [forces one tick ago (4), forces now (4)], for the normal force's rate of change.
             self._dt = time_step
@@ -249,7 +270,7 @@ class TaskSpaceController(LeafSystem):
         # 4- and 5-vectors are Python lists of floats where only element-wise arithmetic is
         # done (the same IEEE operations in the same order as on numpy arrays, with far fewer
         # numpy calls per tick); matrix products stay numpy.
-        g = self._g
+        cfg = self._cfg
         xs = self._state_in.Eval(context)
         plan = PlanState(self._plan_in.Eval(context).tolist())  # Python floats: the same values
         raw = self._tgt_in.Eval(context)
@@ -263,9 +284,9 @@ class TaskSpaceController(LeafSystem):
         foot_z = q[model.Q_Z] - P[1]
         if self._use_com:
             c, Jc, bc = self._com_rows(dyn, t)
-            if g.height_task == "com":
+            if cfg.height_task == "com":
                 P[1], J[1], Jdv[1] = c[1] - foot_z, Jc[1], bc[1]
-        if g.mode == "paper":
+        if cfg.mode == "paper":
             return self._paper(
                 dyn,
                 t,
@@ -279,8 +300,8 @@ class TaskSpaceController(LeafSystem):
             )
         kp, kd = self._kp_l, self._kd_l
         e = [a - b for a, b in zip(P, pd)]
-        if g.phase_in_jacobian:
-            if g.lip_point == "com":
+        if cfg.phase_in_jacobian:
+            if self._lip_point == "com":
                 Jx, Jdvx = Jc[0], bc[0]
             else:
                 Jx, Jdvx = t.T[model.Q_X], t.Tdv[model.Q_X]
@@ -311,11 +332,11 @@ class TaskSpaceController(LeafSystem):
         # Split the command into the swing row(s) (b), scaled by beta, and the rest (a).
         ra = list(cmd)
         ra[2] = 0.0
-        if g.scale_vertical:
+        if cfg.scale_vertical:
             ra[3] = 0.0
         rb = [c_ - a_ for c_, a_ in zip(cmd, ra)]
         in_transfer = (
-            plan.t_touchdown >= 0.0 and context.get_time() - plan.t_touchdown < g.weight_transfer
+            plan.t_touchdown >= 0.0 and context.get_time() - plan.t_touchdown < self._transfer_time
         ) or plan.transfer_hold > 0.0
         forces = (
             self._forces_in.Eval(context).tolist() if self._forces_in.HasValue(context) else None
@@ -324,9 +345,10 @@ class TaskSpaceController(LeafSystem):
         if self._fz_rate and forces is not None:
             prev = context.get_discrete_state_vector().GetAtIndex(2 * stance + 1)
             if prev == prev:  # not NaN (the first tick)
-                fz_meas = min(fz_meas, fz_meas + (fz_meas - prev) * (g.fz_lookahead / self._dt))
+                ahead = cfg.normal_force_lookahead / self._dt
+                fz_meas = min(fz_meas, fz_meas + (fz_meas - prev) * ahead)
         sh = None  # the terms of J shared by every family of this J (_shared)
-        if in_transfer and g.transfer_qp and forces is not None and forces[3 - 2 * stance] < 1.0:
+        if in_transfer and cfg.transfer_qp and forces is not None and forces[3 - 2 * stance] < 1.0:
             sh = self._shared(t, J)
             ta, _, la, _ = self._family(t, J, sh, cmd, np.zeros(4))
             if self._infeasible(ta, la, fz_meas):
@@ -334,11 +356,11 @@ class TaskSpaceController(LeafSystem):
                 return tau, (-1.0, *diag[1:])
         if sh is None:
             sh = self._shared(t, J)
-        if g.feasibility == "qp":
+        if cfg.feasibility == "qp":
             return self._qp(t, J, sh, cmd, fz_meas, in_transfer)
         ta, tb, la, lb = self._family(t, J, sh, ra, rb)
         beta = 1.0 if in_transfer else self._beta(ta, tb, la, lb, fz_meas)
-        if beta < 1.0 and g.coast_swing and g.phase_in_jacobian:
+        if beta < 1.0 and cfg.coast_swing and cfg.phase_in_jacobian:
             # The phase-coupled swing row keeps the foot locked to the LIP point's progress even
             # at beta = 0. Coasting instead scales the foot's own horizontal acceleration,
             # x_sw_ddot = beta (Pdd_des,x - kp e - kd edot) with Pdd_des,x from x_ddot = g x/z0.
@@ -356,7 +378,7 @@ class TaskSpaceController(LeafSystem):
             b2 = self._beta(*f2, fz_meas)
             ta, tb, la, lb = f2
             beta = b2
-        if g.feasibility == "beta_qp" and not in_transfer and beta <= 0.0:
+        if cfg.feasibility == "beta_qp" and not in_transfer and beta <= 0.0:
             # beta = 0 may itself be infeasible (the unscaled rows alone): then the nearest
             # feasible whole task acceleration to the beta = 0 command.
             r0 = [a + 0.0 * b for a, b in zip(ra, rb)]
@@ -368,23 +390,23 @@ class TaskSpaceController(LeafSystem):
         return tau[:4], (beta, lam[0], lam[1], tau[UNACTUATED])
 
     def _infeasible(self, ta, la, fz_meas: float) -> bool:
-        g = self._g
-        if g.torque_scaling and max(map(abs, ta[:4].tolist())) > self._lim:
+        cfg = self._cfg
+        if cfg.torque_scaling and max(map(abs, ta[:4].tolist())) > self._lim:
             return True
-        if g.friction_limit is not None:
+        if self._mu_limit is not None:
             fz = min(la[1], fz_meas)
-            return abs(la[0]) > g.friction_limit * fz
+            return abs(la[0]) > self._mu_limit * fz
         return False
 
     def _qp(self, t: PinnedTerms, J, sh, cmd, fz_meas: float, in_transfer: bool) -> tuple:
         """(torques (4, paper order) [N m], diagnostics (4)) of the feasible task acceleration
         nearest to ``cmd`` (feasibility = "qp"); diagnostics[0] is 0 if the QP changed it."""
-        g = self._g
+        cfg = self._cfg
         tc, tB, lc, lB = self._family(t, J, sh, cmd, np.eye(4))
         flag = 1.0
         if not in_transfer:
             rows, rhs = [], []
-            mu = g.friction_limit
+            mu = self._mu_limit
             if mu is not None:
                 fz, fzB = lc[1], lB[1]
                 if fz_meas < fz:
@@ -392,14 +414,14 @@ class TaskSpaceController(LeafSystem):
                 rows += [lB[0] - mu * fzB, -lB[0] - mu * fzB]
                 rhs += [-(lc[0] - mu * fz), -(-lc[0] - mu * fz)]
             n_fric = len(rows)
-            if g.torque_scaling:
+            if cfg.torque_scaling:
                 lim = self._lim
                 for i in range(4):
                     rows += [tB[i], -tB[i]]
                     rhs += [lim - tc[i], lim + tc[i]]
             A, b = np.array(rows), np.array(rhs)
             if A.size and np.any(b < 0.0):
-                w = np.array(g.qp_weights)
+                w = np.array(cfg.qp_weights)
                 d = _nearest_feasible(A, b, w)
                 if d is None and n_fric:  # friction alone
                     d = _nearest_feasible(A[:n_fric], b[:n_fric], w)
@@ -413,7 +435,7 @@ class TaskSpaceController(LeafSystem):
         """What every :meth:`_family` of task Jacobian ``J`` shares: (J J^T, the null vector n of
         J (None without ``null_space``), M_5 (row 5 of M), M_5 n, h = C qdot + G)."""
         M5 = t.M[UNACTUATED]
-        n = null_vector(J) if self._g.null_space else None
+        n = null_vector(J) if self._cfg.null_space else None
         return J @ J.T, n, M5, (M5 @ n if n is not None else None), t.Cv + t.G
 
     def _family(self, t: PinnedTerms, J: np.ndarray, sh: tuple, ra, rb):
@@ -443,10 +465,10 @@ class TaskSpaceController(LeafSystem):
 
     def _beta(self, ta, tb, la, lb, fz_meas: float) -> float:
         """Largest beta in [0, 1] within the torque limit and the friction margin."""
-        g = self._g
+        cfg = self._cfg
         beta = 1.0
         # Scalar rows as Python floats (the same IEEE operations as on the arrays, faster).
-        if g.torque_scaling:
+        if cfg.torque_scaling:
             lim = self._lim
             ta4, tb4 = ta[:4].tolist(), tb[:4].tolist()
             beta = min(
@@ -456,8 +478,8 @@ class TaskSpaceController(LeafSystem):
                     tb4 + [-b for b in tb4],
                 ),
             )
-        if g.friction_limit is not None:
-            mu = g.friction_limit
+        if self._mu_limit is not None:
+            mu = self._mu_limit
             # The rigid pinned model cannot foresee the contact's own vertical oscillation
             # after touchdown, so the measured normal force also bounds the cone.
             la0, la1 = la[0:2].tolist()

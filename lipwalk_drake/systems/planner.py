@@ -11,7 +11,7 @@ Each tick: (1) stance switch -- paper: the LIP point reaches x >= X; completed: 
 normal force passes ``touchdown_force`` once x >= ``touchdown_min_ratio`` X_step. A switch sets
 the new stance leg and stance foot (the actual swing foot point), x_start = -L', the new swing
 foot's lift-off position and the step count. (2) planning -- on a switch and while the phase
-s < ``freeze_phase``, (X_step, L_des) = :func:`lipwalk_drake.gait.plan_step` of the current
+s < ``freeze_phase``, (X_step, L_des) = :func:`lipwalk_drake.lip.plan_step` of the current
 orbit energy (eqs 15, 18 and the adaptive trigger); later in the stance L_des is re-planned only
 if the energy moves by more than ``replan_energy`` (a push) before ``replan_phase``. (3) the
 weight transfer (``transfer_hold``) ends once the new stance foot carries
@@ -26,6 +26,12 @@ by the cache entry ``lip_scratch`` (Drake's idiom for per-context temporary stor
 LeafSystem's own ``scratch`` entry: prerequisite nothing_ticket, no calculation; each user sets
 it to the ``plant_state`` input before reading it), so nothing in the system object changes
 after __init__.
+
+Settings: the scenario's :class:`~lipwalk_drake.control_config.PlannerConfig` and
+:class:`~lipwalk_drake.control_config.SwingConfig` as the planner honours them (the weight
+transfer's end and the swing's re-timing are kept here), and the
+:class:`~lipwalk_drake.lip.LipModel` it plans with, both from
+:func:`lipwalk_drake.control_config.walking_config`.
 """
 
 from __future__ import annotations
@@ -42,20 +48,21 @@ from pydrake.systems.framework import (
 )
 
 from lipwalk_drake import lip, model
-from lipwalk_drake.gait import Gait, plan_step
+from lipwalk_drake.control_config import PlannerConfig, SwingConfig
+from lipwalk_drake.lip import LipModel, plan_step
 from lipwalk_drake.systems.ports import PLAN_STATE_SIZE, PlanState
 
 
 class LipState:
     """The LIP point state of the planner (hip or whole-body COM), read from a plant context.
 
-    Holds only constants (the plant, the gait, the total mass); the plant context at the state
-    is the caller's (the planner's ``lip_scratch`` cache entry).
+    Holds only constants (the plant, the LIP model, the total mass); the plant context at the
+    state is the caller's (the planner's ``lip_scratch`` cache entry).
     """
 
-    def __init__(self, plant: MultibodyPlant, gait: Gait) -> None:
+    def __init__(self, plant: MultibodyPlant, lip_model: LipModel) -> None:
         self._plant = plant
-        self._gait = gait
+        self._lip = lip_model
         self._mass = plant.CalcTotalMass(plant.CreateDefaultContext())
 
     def set_state(self, plant_context: Context, q: np.ndarray, v: np.ndarray) -> None:
@@ -75,25 +82,31 @@ class LipState:
         world], the plant at positions ``q`` and velocities ``v``: with the COM, x from its
         position and xdot = L_y / (m z0), L_y the angular momentum about the foot point, both
         from ``plant_context`` (at q, v; unused with the hip, may then be None)."""
-        g = self._gait
-        if g.lip_point == "hip":
+        if self._lip.point == "hip":
             return q[model.Q_X] - foot_x, v[model.Q_X]
         plant = self._plant
         com = plant.CalcCenterOfMassPositionInWorld(plant_context)
         p = np.array([foot_x, 0.0, foot_z])
         h = plant.CalcSpatialMomentumInWorldAboutPoint(plant_context, p).rotational()[1]
-        return com[0] - foot_x, h / (self._mass * g.z0)
+        return com[0] - foot_x, h / (self._mass * self._lip.z0)
 
     def com_velocity_x(self, plant_context: Context) -> float:
         """Whole-body COM horizontal velocity [m/s] at ``plant_context``'s state (world)."""
         return self._plant.CalcCenterOfMassTranslationalVelocityInWorld(plant_context)[0]
 
 
-def initial_state(q0: np.ndarray, gait: Gait) -> np.ndarray:
-    """Planner state for plant positions ``q0`` at rest: the lower foot stands."""
+def trigger_min(planner: PlannerConfig) -> float | None:
+    """The adaptive trigger's closest trigger as a multiple of X; None without it (the paper's
+    trigger is X)."""
+    return planner.trigger_min_ratio if planner.adaptive_trigger else None
+
+
+def initial_state(q0: np.ndarray, planner: PlannerConfig, lip_model: LipModel) -> np.ndarray:
+    """Planner state for plant positions ``q0`` at rest: the lower foot stands (``planner`` and
+    ``lip_model`` as the planner runs with, :func:`lipwalk_drake.control_config.walking_config`)."""
     feet = model.foot_points(q0)
     stance = model.RIGHT if feet[model.RIGHT, 1] <= feet[model.LEFT, 1] else model.LEFT
-    if gait.lip_point == "hip":
+    if lip_model.point == "hip":
         x = q0[model.Q_X] - feet[stance, 0]
     else:
         x = model.com_position(q0)[0] - feet[stance, 0]
@@ -101,10 +114,11 @@ def initial_state(q0: np.ndarray, gait: Gait) -> np.ndarray:
     s = PlanState(out)
     s.stance = stance
     s.foot_x_W, s.foot_z_W = feet[stance]
-    s.x_start_S = min(x, 0.5 * gait.X)
-    s.L_prev = gait.X
-    e0 = lip.orbit_energy(x, 0.0, gait.z0, gait.g)
-    s.X_step, s.L_des = plan_step(e0, x, max(gait.e_des, gait.e_floor), gait)
+    s.x_start_S = min(x, 0.5 * lip_model.X)
+    s.L_prev = lip_model.X
+    e0 = lip.orbit_energy(x, 0.0, lip_model.z0, lip_model.g)
+    e_target = max(planner.e_des, planner.e_floor)
+    s.X_step, s.L_des = plan_step(e0, x, e_target, lip_model, trigger_min(planner))
     s.E_plan = e0
     s.t_touchdown = -1.0
     s.swing_x0_S = feet[1 - stance, 0] - feet[stance, 0]
@@ -120,7 +134,7 @@ class LipFootPlacementPlanner(LeafSystem):
     Input ports:
         plant_state (14): plant q, v (plant order, SI).
         foot_forces_W (4): ground force on [right Fx, right Fz, left Fx, left Fz] [N], world.
-        desired_orbit_energy (1): E_des [J/kg]; unconnected -> the scenario's planner.e_des.
+        desired_orbit_energy (1): E_des [J/kg]; unconnected -> planner.e_des.
     Output ports:
         stance_leg (1): 0 right, 1 left.
         stance_foot_x (1): world x of the stance foot point [m].
@@ -130,14 +144,31 @@ class LipFootPlacementPlanner(LeafSystem):
             (planner.height) [J/kg]: the paper's quantity whatever the LIP point (the walking
             targets judge it).
         planner_state (PLAN_STATE_SIZE): the whole state vector, :class:`PlanState`.
+
+    Args:
+        planner, swing: the settings as the planner runs them (paper values substituted).
+        lip_model: the LIP it plans with (z0, X, clamps).
+        q0: the plant positions it starts at (:func:`initial_state`).
+        time_step: the update period [s] (the plant's).
     """
 
-    def __init__(self, plant: MultibodyPlant, gait: Gait, q0: np.ndarray, time_step: float) -> None:
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        planner: PlannerConfig,
+        swing: SwingConfig,
+        lip_model: LipModel,
+        q0: np.ndarray,
+        time_step: float,
+    ) -> None:
         super().__init__()
         self.set_name("lip_planner")
-        self._gait = gait
+        self._cfg = planner
+        self._sw = swing
+        self._model = lip_model
+        self._trigger_min = trigger_min(planner)
         self._plant = plant
-        self._lip = LipState(plant, gait)
+        self._lip = LipState(plant, lip_model)
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         # Per-context scratch: a plant context for the COM and its momentum (see the module's
         # docstring); never Eval'ed, so Drake never marks it up to date.
@@ -152,7 +183,7 @@ class LipFootPlacementPlanner(LeafSystem):
         self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
         self._edes_in = self.DeclareVectorInputPort("desired_orbit_energy", 1)
         self._dt = time_step
-        self._x0 = initial_state(q0, gait)
+        self._x0 = initial_state(q0, planner, lip_model)
         self._xd = self.DeclareDiscreteState(BasicVector(self._x0))
         self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
         xd_ticket = {self.xd_ticket()}
@@ -187,13 +218,18 @@ class LipFootPlacementPlanner(LeafSystem):
         )
 
     @property
-    def gait(self) -> Gait:
-        """The effective gait parameters."""
-        return self._gait
+    def config(self) -> PlannerConfig:
+        """The planner's settings as it runs them."""
+        return self._cfg
+
+    @property
+    def lip_model(self) -> LipModel:
+        """The LIP it plans with."""
+        return self._model
 
     def _e_target(self, context: Context) -> float:
-        e = self._edes_in.Eval(context)[0] if self._edes_in.HasValue(context) else self._gait.e_des
-        return max(e, self._gait.e_floor)
+        e = self._edes_in.Eval(context)[0] if self._edes_in.HasValue(context) else self._cfg.e_des
+        return max(e, self._cfg.e_floor)
 
     def _calc_steps(self, context: Context, out: BasicVector) -> None:
         s = PlanState(context.get_discrete_state(0).value())
@@ -203,7 +239,7 @@ class LipFootPlacementPlanner(LeafSystem):
     def _lip_context(self, context: Context, q: np.ndarray, v: np.ndarray) -> Context | None:
         """``context``'s scratch plant context, set to positions ``q`` and velocities ``v`` (the
         plant_state input); None with the hip as LIP point (no plant context needed)."""
-        if self._gait.lip_point == "hip":
+        if self._model.point == "hip":
             return None
         ctx = self._scratch.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
         self._lip.set_state(ctx, q, v)
@@ -217,12 +253,12 @@ class LipFootPlacementPlanner(LeafSystem):
 
         ``plant_context``: a plant context already at q, v; None: a new one is set up.
         """
-        if plant_context is None and self._gait.lip_point != "hip":
+        if plant_context is None and self._model.point != "hip":
             plant_context = self._plant.CreateDefaultContext()
             self._lip.set_state(plant_context, q, v)
         p = PlanState(s)
         x, xd = self._lip(plant_context, q, v, p.foot_x_W, p.foot_z_W)
-        return lip.orbit_energy(x, xd, self._gait.z0, self._gait.g)
+        return lip.orbit_energy(x, xd, self._model.z0, self._model.g)
 
     def energy_series(self, x: np.ndarray, s: np.ndarray) -> np.ndarray:
         """:meth:`energy` of each row of logged plant states ``x`` (N, 14) and planner states
@@ -239,9 +275,9 @@ class LipFootPlacementPlanner(LeafSystem):
     def _calc_hip_energy(self, context: Context, out: BasicVector) -> None:
         xs = self._state_in.Eval(context)
         s = PlanState(context.get_discrete_state(0).value())
-        g = self._gait
         x = xs[model.Q_X] - s.foot_x_W
-        out.SetAtIndex(0, lip.orbit_energy(x, xs[model.NQ + model.Q_X], g.hip_height, g.g))
+        y0 = self._cfg.height  # H
+        out.SetAtIndex(0, lip.orbit_energy(x, xs[model.NQ + model.Q_X], y0, self._model.g))
 
     def _calc_energy(self, context: Context, out: BasicVector) -> None:
         xs = self._state_in.Eval(context)
@@ -250,7 +286,7 @@ class LipFootPlacementPlanner(LeafSystem):
         out.SetAtIndex(0, self.energy(q, v, s, self._lip_context(context, q, v)))
 
     def _update(self, context: Context, discrete: DiscreteValues) -> None:
-        g = self._gait
+        p, sw, m = self._cfg, self._sw, self._model
         # The state as Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
         state = context.get_discrete_state(0).value().tolist()
         s = PlanState(state)  # named view: writes go to ``state``
@@ -261,22 +297,22 @@ class LipFootPlacementPlanner(LeafSystem):
         x, xd = self._lip(ctx, q, v, s.foot_x_W, s.foot_z_W)
         X_step = s.X_step
         x_acc = x
-        if g.retime:  # the swing's own progress decides when a touchdown counts
+        if sw.retime:  # the swing's own progress decides when a touchdown counts
             x_acc = x - s.swing_lag * (X_step - s.x_start_S)
         catching = s.catch > 0.0
         if catching:  # the catch swing's own time decides when a touchdown counts
             f = self._forces_in.Eval(context)
             since = context.get_time() - s.t_catch
             switch = (
-                since >= g.touchdown_min_ratio * g.catch_time
-                and f[2 * (1 - stance) + 1] > g.touchdown_force
+                since >= p.touchdown_min_ratio * p.t_min  # the catch swing lasts t_min
+                and f[2 * (1 - stance) + 1] > p.touchdown_force
             )
-        elif g.switch == "position":
+        elif p.switch == "position":
             switch = x >= X_step
         else:
             f = self._forces_in.Eval(context)
             fz_swing = f[2 * (1 - stance) + 1]
-            switch = x_acc >= g.touchdown_min_ratio * X_step and fz_swing > g.touchdown_force
+            switch = x_acc >= p.touchdown_min_ratio * X_step and fz_swing > p.touchdown_force
         e_target = self._e_target(context)
         if switch:
             feet = model.foot_points(q)
@@ -285,8 +321,8 @@ class LipFootPlacementPlanner(LeafSystem):
             s.foot_x_W, s.foot_z_W = feet[new]
             x, xd = self._lip(ctx, q, v, feet[new, 0], feet[new, 1])
             s.x_start_S = x
-            s.transfer_hold = 1.0 if g.transfer_min_force > 0.0 else 0.0
-            s.L_prev = s.L_des if g.mode == "paper" else -x
+            s.transfer_hold = 1.0 if sw.transfer_min_force is not None else 0.0
+            s.L_prev = -x if p.measured_prev_step else s.L_des
             s.steps += 1
             s.t_touchdown = context.get_time()
             s.swing_x0_S = feet[stance, 0] - feet[new, 0]
@@ -298,42 +334,38 @@ class LipFootPlacementPlanner(LeafSystem):
             # stance's swing starts from where it turns (x is monotone only from there).
             s.x_start_S = x
         x_start = s.x_start_S
-        ph = (x - x_start) / (g.X - x_start) if g.X > x_start else 1.0
-        e = lip.orbit_energy(x, xd, g.z0, g.g)
-        if switch or g.freeze_phase is None or ph < g.freeze_phase:
+        ph = (x - x_start) / (m.X - x_start) if m.X > x_start else 1.0
+        e = lip.orbit_energy(x, xd, m.z0, m.g)
+        if switch or p.freeze_phase is None or ph < p.freeze_phase:
             t_left = 0.0
-            if g.trigger_min_time > 0.0 and s.t_touchdown >= 0.0:
-                t_left = g.trigger_min_time - (context.get_time() - s.t_touchdown)
-            s.X_step, s.L_des = plan_step(e, x, e_target, g, xd, t_left)
+            if p.trigger_min_time is not None and s.t_touchdown >= 0.0:
+                t_left = p.trigger_min_time - (context.get_time() - s.t_touchdown)
+            s.X_step, s.L_des = plan_step(e, x, e_target, m, self._trigger_min, xd, t_left)
             s.E_plan = e
-        elif (
-            g.replan_energy is not None
-            and ph < g.replan_phase
-            and abs(e - s.E_plan) > g.replan_energy
-        ):
+        elif ph < p.replan_phase and abs(e - s.E_plan) > p.replan_energy:
             # A disturbance (a push) changed the energy after the freeze: re-plan L_des for the
             # same trigger.
-            b = 2.0 * g.z0 / g.g * (e - e_target) + X_step * X_step
-            L = g.lo * g.X if b <= 0.0 else min(max(b**0.5, g.lo * g.X), g.hi * g.X)
+            b = 2.0 * m.z0 / m.g * (e - e_target) + X_step * X_step
+            L = m.lo * m.X if b <= 0.0 else min(max(b**0.5, m.lo * m.X), m.hi * m.X)
             s.L_des = L
             s.E_plan = e
-        if g.transfer_min_force > 0.0:
+        if sw.transfer_min_force is not None:
             fz = self._forces_in.Eval(context)[2 * int(s.stance) + 1]
             if s.transfer_hold > 0.0 and not switch:
                 since = context.get_time() - s.t_touchdown
                 fz_ahead = fz
-                if g.transfer_force_horizon > 0.0:
-                    fz_ahead = fz + (fz - s.stance_fz) * (g.transfer_force_horizon / self._dt)
-                loaded = min(fz, fz_ahead) >= g.transfer_min_force
-                if since >= g.weight_transfer_max or (since >= g.weight_transfer and loaded):
+                if sw.transfer_force_horizon > 0.0:
+                    fz_ahead = fz + (fz - s.stance_fz) * (sw.transfer_force_horizon / self._dt)
+                loaded = min(fz, fz_ahead) >= sw.transfer_min_force
+                if since >= sw.weight_transfer_max or (since >= sw.weight_transfer and loaded):
                     s.transfer_hold = 0.0
             s.stance_fz = fz
-        if g.catch_step:
+        if p.catch_step:
             self._catch(context, s, q, v, x, xd, switch)
-        if g.retime and s.catch <= 0.0:
+        if sw.retime and s.catch <= 0.0:
             # The swing source moves the curve with the COM's own velocity, so integrate that
             # (L / (m z0) also counts the swing leg's angular momentum).
-            if g.lip_point == "com":
+            if m.point == "com":
                 xd = self._lip.com_velocity_x(ctx)
             self._advance_swing_phase(s, q, x, xd, switch)
         discrete.set_value(0, np.array(state))
@@ -350,13 +382,13 @@ class LipFootPlacementPlanner(LeafSystem):
     ) -> None:
         """Start a catch step once the capture point is behind the stance foot, and re-plan
         the catch foothold of one under way (planner.catch_step)."""
-        g = self._gait
+        m = self._model
         t = context.get_time()
         if s.catch <= 0.0:
             in_transfer = s.transfer_hold > 0.0 or (
-                s.t_touchdown >= 0.0 and t - s.t_touchdown < g.weight_transfer
+                s.t_touchdown >= 0.0 and t - s.t_touchdown < self._sw.weight_transfer
             )
-            if switch or in_transfer or lip.capture_point(x, xd, g.z0, g.g) >= 0.0:
+            if switch or in_transfer or lip.capture_point(x, xd, m.z0, m.g) >= 0.0:
                 return
             st = int(s.stance)
             feet = model.foot_points(q)
@@ -369,14 +401,15 @@ class LipFootPlacementPlanner(LeafSystem):
             s.catch_vx0_S = (feet_h[1 - st, 0] - feet[1 - st, 0]) / h
             s.catch_vy0_S = (feet_h[1 - st, 1] - feet[1 - st, 1]) / h
             s.swing_lag, s.swing_rate = 0.0, 1.0
-        tau = s.t_catch + g.catch_time - t
-        s.catch_foot_S = lip.catch_foothold(x, xd, tau, g.catch_energy, g.hi * g.X, g.z0, g.g)[0]
+        tau = s.t_catch + self._cfg.t_min - t  # the catch swing lasts t_min
+        e_catch = self._cfg.catch_energy
+        s.catch_foot_S = lip.catch_foothold(x, xd, tau, e_catch, m.hi * m.X, m.z0, m.g)[0]
 
     def _advance_swing_phase(
         self, s: PlanState, q: np.ndarray, x: float, xd: float, switch: bool
     ) -> None:
         """Integrate the swing curve's phase deficit delta over one tick (swing.retime)."""
-        g = self._gait
+        sw = self._sw
         if switch:
             s.swing_lag, s.swing_rate = 0.0, 1.0
             return
@@ -392,7 +425,7 @@ class LipFootPlacementPlanner(LeafSystem):
         xe = X_step + s.L_des
         c = min(max(sig, 0.0), 1.0)
         lag = xs0 + (xe - xs0) * c * c * (3.0 - 2.0 * c) - x_sw
-        k = 1.0 - (lag - g.retime_lag) / g.retime_span
+        k = 1.0 - (lag - sw.retime_lag) / sw.retime_span
         k = min(max(k, 0.0), 1.0)
         s.swing_rate = k
         if k < 1.0:

@@ -35,7 +35,7 @@ PLAN_STATE_FIELDS = (
     "t_touchdown",  # time of the last stance switch [s] (-1 before the first)
     "swing_x0_S",  # swing foot x in S at lift-off [m]
     "swing_y0_S",  # swing foot y in S at lift-off [m]
-    "X_step",  # step trigger of this stance [m] (eq 11, or closer: gait.plan_step)
+    "X_step",  # step trigger of this stance [m] (eq 11, or closer: lip.plan_step)
     "E_plan",  # orbit energy the current L_des was planned with [J/kg]
     "swing_lag",  # phase deficit delta of the swing curve, sigma = s - delta (swing.retime) [-]
     "transfer_hold",  # 1 while the weight transfer waits for the stance foot's load [-]

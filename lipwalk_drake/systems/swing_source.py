@@ -16,6 +16,10 @@ port's cached value. The COM phase variable is computed in a scratch plant conte
 entry ``scratch`` (Drake's idiom for per-context temporary storage: prerequisite nothing_ticket,
 no calculation; set to the plant_state input before it is read), so nothing in the system
 object changes after __init__.
+
+Settings: the scenario's :class:`~lipwalk_drake.control_config.SwingConfig` as the source
+honours it and the planner's :class:`~lipwalk_drake.lip.LipModel` (its phase variable and
+xddot = g x / z0), both from :func:`lipwalk_drake.control_config.walking_config`.
 """
 
 from __future__ import annotations
@@ -26,8 +30,9 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
 from lipwalk_drake import model, swing
-from lipwalk_drake.gait import Gait, swing_smooth_from
-from lipwalk_drake.swing import catch_swing
+from lipwalk_drake.control_config import SwingConfig
+from lipwalk_drake.lip import LipModel
+from lipwalk_drake.swing import catch_swing, swing_smooth_from
 from lipwalk_drake.systems.ports import (
     PLAN_STATE_SIZE,
     TASK_TARGET_SLICES,
@@ -80,12 +85,29 @@ class SwingTrajectorySource(LeafSystem):
             explicit time derivatives (a catch step's time-parameterised swing), named by
             :class:`~lipwalk_drake.systems.ports.TaskTargets` (the controller's input); the other
             two read its cached value.
+
+    Args:
+        swing: the swing settings as the source runs them (paper values substituted).
+        lip_model: the planner's LIP (its point is the phase variable).
+        height_target: the vertical task's target over the stance foot [m] (the COM height
+            or the hip height H of eq 20, by controller.height_task).
+        catch_time: a catch step's swing duration [s] (planner.t_min).
     """
 
-    def __init__(self, plant: MultibodyPlant, gait: Gait) -> None:
+    def __init__(
+        self,
+        plant: MultibodyPlant,
+        swing: SwingConfig,
+        lip_model: LipModel,
+        height_target: float,
+        catch_time: float,
+    ) -> None:
         super().__init__()
         self.set_name("swing_trajectory")
-        self._gait = gait
+        self._sw = swing
+        self._lip = lip_model
+        self._height = height_target
+        self._catch_time = catch_time
         self._plant = plant
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._plan_in = self.DeclareVectorInputPort("planner_state", PLAN_STATE_SIZE)
@@ -119,7 +141,7 @@ class SwingTrajectorySource(LeafSystem):
     def _calc_targets(self, context: Context, out: BasicVector) -> None:
         """The ``targets`` output."""
         scratch = None
-        if self._gait.lip_point != "hip":  # the COM phase variable needs a plant context
+        if self._lip.point != "hip":  # the COM phase variable needs a plant context
             scratch = self._scratch.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
         out.SetFromVector(self._targets(context, scratch))
 
@@ -129,7 +151,7 @@ class SwingTrajectorySource(LeafSystem):
         """(x, xdot) of the phase variable in S [m, m/s] at plant state ``xs`` (14): hip
         (paper) or whole-body COM position and velocity, relative to the world x ``foot_x`` [m]
         of the stance foot point. ``plant_context`` (COM only) is scratch: set to ``xs`` here."""
-        if self._gait.lip_point == "hip":
+        if self._lip.point == "hip":
             return xs[model.Q_X] - foot_x, xs[model.NQ + model.Q_X]
         plant, ctx = self._plant, plant_context
         plant.SetPositions(ctx, xs[:7])
@@ -141,15 +163,15 @@ class SwingTrajectorySource(LeafSystem):
     def _targets(self, context: Context, plant_context: Context | None) -> np.ndarray:
         """The ``targets`` (:class:`TaskTargets`: task_targets followed by landing_guard) at
         the context's inputs and time (``plant_context``: scratch, see :meth:`phase_state`)."""
-        g = self._gait
+        sw, m, height = self._sw, self._lip, self._height
         xs = self._state_in.Eval(context)
         # Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
         p = PlanState(self._plan_in.Eval(context).tolist())
         X_step, x_start = p.X_step, p.x_start_S
         x, xd = self.phase_state(plant_context, xs, p.foot_x_W)
-        xdd = g.g * x / g.z0  # LIP, eq (2)
+        xdd = m.g * x / m.z0  # LIP, eq (2)
         kap = 1.0
-        if g.retime:
+        if sw.retime:
             # The curve follows the planner's swing phase sigma: x_v = x_start + sigma span,
             # moving at kappa times the LIP point (d/dx of the targets scale with kappa).
             kap, lag = p.swing_rate, p.swing_lag
@@ -159,62 +181,63 @@ class SwingTrajectorySource(LeafSystem):
         out = [0.0] * TASK_TARGETS_SIZE
         r = TaskTargets(out)  # named view: writes go to ``out``; blocks in TASKS order
         t_td = p.t_touchdown
-        if (t_td >= 0.0 and context.get_time() - t_td < g.weight_transfer) or p.transfer_hold > 0.0:
-            r.P_des = [0.0, g.height_target, p.swing_x0_S, p.swing_y0_S]  # lift-off point, at rest
+        in_transfer = t_td >= 0.0 and context.get_time() - t_td < sw.weight_transfer
+        if in_transfer or p.transfer_hold > 0.0:
+            r.P_des = [0.0, height, p.swing_x0_S, p.swing_y0_S]  # lift-off point, at rest
             return np.array(out)
         if p.catch > 0.0:
             # Catch step: a curve in time (the LIP point's x is not monotone), no slopes in x.
             xw, vx, ax, yw, vy, ay = catch_swing(
                 context.get_time() - p.t_catch,
-                g.catch_time,
+                self._catch_time,
                 p.catch_x0_S,
                 p.catch_vx0_S,
                 p.catch_y0_S,
                 p.catch_vy0_S,
                 p.catch_foot_S,
-                g.clearance,
-                g.landing_depth,
-                g.catch_landing_speed,
+                sw.clearance,
+                sw.landing_depth,
+                sw.catch_landing_speed,
             )
-            r.P_des = [0.0, g.height_target, xw, yw]
+            r.P_des = [0.0, height, xw, yw]
             r.Pdot_des = [0.0, 0.0, vx, vy]
             r.Pddot_des = [0.0, 0.0, ax, ay]
             r.swing_dt = [vx, vy]
             r.swing_dt2 = [ax, ay]
             return np.array(out)
         L_des, xs0 = p.L_des, p.swing_x0_S
-        if g.shape == "paper":
-            c = swing.swing_paper(x, p.L_prev, L_des, g.X, g.clearance)
+        if sw.shape == "paper":
+            c = swing.swing_paper(x, p.L_prev, L_des, m.X, sw.clearance)
         else:
-            slope = g.press_slope
-            if g.press_speed > 0.0:
+            slope = sw.press_slope
+            if sw.press_speed is not None:
                 # Constant landing speed: slope = v_land / xdot at the trigger (eq 3/4).
-                v2 = 2.0 * p.E_plan + g.g / g.z0 * X_step * X_step
-                slope = g.press_speed / max(v2, 0.09) ** 0.5
+                v2 = 2.0 * p.E_plan + m.g / m.z0 * X_step * X_step
+                slope = sw.press_speed / max(v2, 0.09) ** 0.5
             c = swing_smooth_from(
                 x,
                 x_start,
                 X_step,
                 L_des,
-                g.clearance,
+                sw.clearance,
                 xs0,
                 p.swing_y0_S,
-                g.landing_depth,
+                sw.landing_depth,
                 slope,
             )
         xw, xw1, xw2, yw, yw1, yw2 = c
         # The swing foot's height: the curve's, or the landing guard's (held, no motion).
         y, yd, ydd, y1, y2 = yw, yw1 * xd, yw2 * xd * xd + yw1 * xdd, yw1 * kap, yw2 * kap * kap
-        if g.guard_height > 0.0 and g.shape == "smooth" and x < X_step:
+        if sw.guard_height is not None and sw.shape == "smooth" and x < X_step:
             st = int(p.stance)
             feet = model.foot_points(xs[:7])
             x_sw = feet[1 - st, 0] - feet[st, 0]
             xe = X_step + L_des
-            yg, kg = landing_guard(x_sw, xs0, xe, g.guard_height, g.guard_start)
+            yg, kg = landing_guard(x_sw, xs0, xe, sw.guard_height, sw.guard_start)
             if yg > yw:
                 y, yd, ydd, y1, y2 = yg, 0.0, 0.0, 0.0, 0.0
                 r.guard_dy_dx = kg
-        r.P_des = [0.0, g.height_target, xw, y]
+        r.P_des = [0.0, height, xw, y]
         r.Pdot_des = [0.0, 0.0, xw1 * xd, yd]
         r.Pddot_des = [0.0, 0.0, xw2 * xd * xd + xw1 * xdd, ydd]
         r.dP_dx = [0.0, 0.0, xw1 * kap, y1]

@@ -13,7 +13,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 
 from lipwalk_drake import model
-from lipwalk_drake.gait import resolve
+from lipwalk_drake.scenario import walking_config_of
 from lipwalk_drake.systems.controller import TaskSpaceController
 from lipwalk_drake.systems.planner import LipFootPlacementPlanner
 from lipwalk_drake.systems.swing_source import SwingTrajectorySource
@@ -35,15 +35,22 @@ def add_walking_controller(
     right Fz, left Fx, left Fz [N], world) to the planner, and the controller's ``actuation``
     to plant.get_actuation_input_port(). The planner's ``desired_orbit_energy`` input is left
     unconnected (it then uses ``scenario.planner.e_des``); connect or fix it to change E_des
-    while walking. Returns the systems by name.
+    while walking. Each system takes the settings it needs, as
+    :func:`~lipwalk_drake.control_config.walking_config` gives them (paper values substituted
+    with controller.mode = "paper"). Returns the systems by name.
     """
-    gait = resolve(scenario)
+    cfg = walking_config_of(scenario)
     dt = plant.time_step() if plant.time_step() > 0 else scenario.plant.time_step
+    q0 = initial_positions(scenario)
     planner = builder.AddSystem(
-        LipFootPlacementPlanner(plant, gait, initial_positions(scenario), dt)
+        LipFootPlacementPlanner(plant, cfg.planner, cfg.swing, cfg.lip, q0, dt)
     )
-    swing = builder.AddSystem(SwingTrajectorySource(plant, gait))
-    ctrl = builder.AddSystem(TaskSpaceController(plant, gait, dt))
+    swing = builder.AddSystem(
+        SwingTrajectorySource(plant, cfg.swing, cfg.lip, cfg.height_target, cfg.planner.t_min)
+    )
+    ctrl = builder.AddSystem(
+        TaskSpaceController(plant, cfg.controller, cfg.lip, cfg.swing.weight_transfer, dt)
+    )
     return connect_walking_systems(builder, plant, planner, swing, ctrl, foot_forces_port)
 
 
