@@ -30,6 +30,7 @@ import dataclasses as dc
 from typing import Any, TypeVar
 
 from lipwalk_drake.lip import LipModel
+from lipwalk_drake.model import swing_accel_bound
 
 PAPER = "paper"
 COMPLETED = "completed"
@@ -113,9 +114,13 @@ class PlannerConfig:
     # estimate's within-stance drift (the legs' mass makes the orbit energy drift), while a
     # 100 N x 0.1 s push changes it by ~0.2-0.4.
     replan_energy: float = 0.05
-    # ... and only before this phase: a goal moved late in the swing asks for accelerations the
-    # friction cone cannot give (0.7: the last 30 % of the swing keeps its goal).
-    replan_phase: float = 0.7
+    # A re-plan lengthens the step only as far as the swing foot can still get and stop before
+    # the LIP point reaches the trigger, accelerating and braking at the most the hip torque
+    # limit gives the stretched leg (controller.torque_limit * 0.8 m / 2.145 kg m^2 = 56 m/s^2
+    # at 150 N m, model.swing_accel_bound) [False: nothing is re-planned]. A physical bound in
+    # place of a phase window (0.7 of the stance before): a late push still gets the step the
+    # swing can make.
+    reachable_replan: bool = completion(True, paper=False)
     # Move the step trigger closer (down to trigger_min_ratio * X) when even the longest step
     # cannot bring the energy down to the target [False]: eq (6) removes
     # g/(2 z0) (L^2 - X^2), so with L limited by friction and reach only an earlier step removes
@@ -357,6 +362,9 @@ class WalkingConfig:
     # The vertical task's target [m] over the stance foot: com_height (controller.height_task
     # "com") or the hip height H of eq (20).
     height_target: float
+    # The swing foot's acceleration bound [m/s^2] a re-plan counts on
+    # (planner.reachable_replan; None: off), model.swing_accel_bound(controller.torque_limit).
+    swing_accel: float | None = None
 
 
 def walking_config(
@@ -378,7 +386,8 @@ def walking_config(
     if planner.catch_step and planner.switch != "touchdown":
         planner = dc.replace(planner, catch_step=False)
     height = planner.com_height if controller.height_task == "com" else planner.height
-    return WalkingConfig(planner, swing, controller, lip_model(planner, mu), height)
+    accel = swing_accel_bound(controller.torque_limit) if planner.reachable_replan else None
+    return WalkingConfig(planner, swing, controller, lip_model(planner, mu), height, accel)
 
 
 def _check(cond: bool, field: str, value: object, limit: str) -> None:

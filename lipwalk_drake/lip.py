@@ -163,6 +163,32 @@ def transit_time(
     return tc * math.log(num / den)
 
 
+def reach_distance(t: float, v0: float, a_max: float) -> float:
+    """Farthest distance [m] ahead a point at velocity ``v0`` [m/s] can cover and be at rest
+    within ``t`` [s], its acceleration bounded by ``a_max`` [m/s^2]: full acceleration for
+    t1 = (t - v0 / a_max) / 2, then full braking (a_max t^2 / 4 from rest). If it cannot stop
+    within ``t`` (t1 < 0), its stopping distance v0^2 / (2 a_max)."""
+    t1 = 0.5 * (t - v0 / a_max)
+    if t1 < 0.0:
+        return 0.5 * v0 * abs(v0) / a_max
+    v1 = v0 + a_max * t1
+    return v0 * t1 + 0.5 * a_max * t1 * t1 + 0.5 * v1 * v1 / a_max
+
+
+def time_to_reach(x0: float, xdot0: float, x1: float, y0: float, g: float = GRAVITY) -> float:
+    """Time [s] until the LIP from (x0 [m], xdot0 [m/s]) first reaches x1 > x0 [m] (closed
+    form of eq 2: x(t) = A e^(t/Tc) + B e^(-t/Tc), A, B = (x0 +- Tc xdot0) / 2); inf if it
+    never does (it turns back first)."""
+    tc = math.sqrt(y0 / g)
+    A = 0.5 * (x0 + tc * xdot0)
+    B = 0.5 * (x0 - tc * xdot0)
+    disc = x1 * x1 - 4.0 * A * B
+    if A <= 0.0 or disc < 0.0:
+        return math.inf
+    u = (x1 + math.sqrt(disc)) / (2.0 * A)
+    return tc * math.log(u) if u > 0.0 else math.inf
+
+
 def lip_state(
     x0: float, xdot0: float, t: float | np.ndarray, y0: float, g: float = GRAVITY
 ) -> tuple[np.ndarray, np.ndarray]:

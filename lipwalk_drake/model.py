@@ -43,6 +43,18 @@ FOOT_RADIUS = 0.01  # m, radius of the collision sphere at each shank tip
 
 MODEL_URL = "package://lipwalk_drake/biped.urdf"
 
+# Moment of inertia of one stretched leg (thigh + shank) about its hip joint [kg m^2]:
+# 2 * 0.06766 + 5.024 * (0.2^2 + 0.6^2) = 2.145 (parallel-axis theorem on Table 1).
+LEG_INERTIA_HIP = 2 * LINK_INERTIA + LINK_MASS * (LINK_COM**2 + (LINK_LENGTH + LINK_COM) ** 2)
+
+
+def swing_accel_bound(torque_limit: float) -> float:
+    """Largest horizontal acceleration [m/s^2] the hip torque limit ``torque_limit`` [N m] can
+    give the tip of a stretched leg swinging about its hip: torque_limit * LEG_LENGTH /
+    LEG_INERTIA_HIP (56 m/s^2 at 150 N m). An upper bound: the swing foot's measured peak
+    acceleration with the hips saturated at lift-off is 45-52 m/s^2 (docs/tuning.md)."""
+    return torque_limit * LEG_LENGTH / LEG_INERTIA_HIP
+
 
 def leg_reach(hip_height: float) -> float:
     """How far ahead of (or behind) the hip [m] the stretched leg (:data:`LEG_LENGTH`) reaches

@@ -285,3 +285,47 @@ def test_plan_step_moves_the_trigger_closer_only_when_asked():
     x_step, l_des = lip.plan_step(0.52, 0.0, 0.5, m, trigger_min=0.6)
     assert x_step == 0.2
     assert l_des == pytest.approx(math.sqrt(2 * 0.61 / lip.GRAVITY * 0.02 + 0.04), rel=1e-12)
+
+
+@pytest.mark.parametrize("t, v0", [(0.1, 0.0), (0.2, 1.5), (0.15, -0.5), (0.02, 2.0)])
+def test_reach_distance_is_the_farthest_stop_of_a_bang_bang_point(t, v0):
+    """reach_distance: numerically, the farthest point a double integrator |a| <= a_max at v0
+    can be at rest at within t -- the best switch time of accelerate-then-brake found by a
+    scan of 20001 switch times; when it cannot stop in t, its stopping distance."""
+    a = 50.0
+    if v0 > a * t:
+        assert lip.reach_distance(t, v0, a) == pytest.approx(v0 * v0 / (2 * a), rel=1e-12)
+        return
+    best = -math.inf
+    for ts in np.linspace(0.0, t, 20001):
+        # accelerate for ts, then brake until at rest (must be by t)
+        v1 = v0 + a * ts
+        t_stop = ts + v1 / a
+        if t_stop > t + 1e-12:
+            continue
+        d = v0 * ts + 0.5 * a * ts * ts + 0.5 * v1 * v1 / a
+        best = max(best, d)
+    # the scan's switch-time step t / 20000 moves d by at most 2 v1 t / 20000 (< 1e-4 m here)
+    assert lip.reach_distance(t, v0, a) == pytest.approx(best, abs=1e-4)
+    assert lip.reach_distance(t, v0, a) >= best - 1e-12
+    if v0 == 0.0:
+        assert lip.reach_distance(t, 0.0, a) == pytest.approx(a * t * t / 4, rel=1e-12)
+
+
+@pytest.mark.parametrize("x0, xd0, x1", [(-0.1, 0.8, 0.15), (0.02, 0.3, 0.2), (-0.2, 1.5, -0.1)])
+def test_time_to_reach_lands_the_lip_on_x1(x0, xd0, x1):
+    """time_to_reach: the closed-form LIP (lip_state) is at x1 at that time, and short of it a
+    little before."""
+    y0 = 0.61
+    t = lip.time_to_reach(x0, xd0, x1, y0)
+    assert 0.0 < t < math.inf
+    x, _ = lip.lip_state(x0, xd0, t, y0)
+    assert float(x) == pytest.approx(x1, abs=1e-12)
+    assert float(lip.lip_state(x0, xd0, 0.99 * t, y0)[0]) < x1
+
+
+def test_time_to_reach_is_inf_when_the_lip_turns_back_first():
+    """E < 0 about the foot: the LIP stops short of x = 0 and falls back, so x1 = 0.1 is never
+    reached."""
+    assert lip.orbit_energy(-0.2, 0.3, 0.61) < 0
+    assert lip.time_to_reach(-0.2, 0.3, 0.1, 0.61) == math.inf

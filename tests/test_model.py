@@ -182,3 +182,20 @@ def test_leg_reach_is_the_stretched_leg_over_the_ground():
     # a leg of 0.8 m from a hip 0.75 m up touches the ground 0.278 m ahead (Pythagoras)
     assert model.leg_reach(0.75) == pytest.approx(0.2784, abs=1e-4)
     assert model.leg_reach(model.LEG_LENGTH) == 0.0
+
+
+def test_swing_accel_bound_from_the_parsed_legs_inertia(plant_and_context):
+    """model.swing_accel_bound: torque * 0.8 m / I, I the stretched leg's (thigh + shank)
+    moment of inertia about its hip joint, here from the parsed plant (both legs straight at
+    the default state: knee 0) with Drake's composite spatial inertia about the thigh frame's
+    origin (the hip joint)."""
+    plant, context = plant_and_context
+    ctx = plant.CreateDefaultContext()
+    plant.SetPositions(ctx, np.zeros(plant.num_positions()))
+    thigh = plant.GetBodyByName("right_thigh")
+    bodies = [thigh.index(), plant.GetBodyByName("right_shank").index()]
+    assert np.allclose(thigh.body_frame().CalcPoseInWorld(ctx).translation()[[0, 2]], [0, 0])
+    inertia = plant.CalcSpatialInertia(ctx, thigh.body_frame(), bodies)
+    i_hip = inertia.CalcRotationalInertia().get_moments()[1]
+    assert i_hip == pytest.approx(model.LEG_INERTIA_HIP, rel=1e-9)
+    assert model.swing_accel_bound(150.0) == pytest.approx(150.0 * 0.8 / i_hip, rel=1e-9)

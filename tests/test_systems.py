@@ -75,7 +75,9 @@ def _plan_state(cfg, **fields: float) -> np.ndarray:
 
 
 def _planner(plant, cfg, s: np.ndarray, q: np.ndarray, v: np.ndarray, forces, t: float = 1.25):
-    planner = LipFootPlacementPlanner(plant, cfg.planner, cfg.swing, cfg.lip, q, DT)
+    planner = LipFootPlacementPlanner(
+        plant, cfg.planner, cfg.swing, cfg.lip, q, DT, cfg.swing_accel
+    )
     ctx = planner.CreateDefaultContext()
     ctx.SetTime(t)
     ctx.get_mutable_discrete_state_vector().SetFromVector(s)
@@ -203,6 +205,60 @@ def test_planner_touchdown_switch_needs_the_swing_foots_normal_force(plant, fz_s
     assert new.swing_x0_S == pytest.approx(fr[0] - fl[0], abs=1e-12)
     assert new.transfer_hold == 1.0 and new.stance_fz == fz_swing
     assert (new.swing_lag, new.swing_rate) == (0.0, 1.0)
+
+
+@pytest.mark.parametrize("x_sw, binds", [(0.20, True), (0.30, False), (0.20, None)])
+def test_planner_replan_after_a_push_is_bounded_by_the_swing_foots_reach(plant, x_sw, binds):
+    """Completed planner, hip as LIP point (x, xdot by hand), past the freeze phase: the energy
+    moved by more than replan_energy since the plan (a push), so L_des is re-planned by eq (15)
+    for the same trigger -- but (planner.reachable_replan) only as far as the swing foot, at
+    x_sw in S moving with the hip (straight legs, joints at rest), can get and stop, bang-bang
+    at a = 150 N m * 0.8 m / 2.145 kg m^2, in the time the hip takes to reach X_step.
+    ``binds`` None: reachable_replan off, nothing is re-planned (L_des stays)."""
+    over = ["planner.lip_point=hip"] + (
+        [] if binds is not None else ["planner.reachable_replan=false"]
+    )
+    c = _cfg("completed", *over)
+    y0, X, X_step, e_des = 0.75, 0.5 * 0.4 * 0.75, 0.15, 0.5
+    assert (c.lip.z0, c.lip.X, c.lip.hi) == (y0, pytest.approx(X, rel=1e-12), 1.6)
+    x, xd = 0.05, 1.2  # hip 5 cm ahead of the right (stance) foot, at 1.2 m/s
+    hip_r, hip_l = math.asin(x / (2 * L)), -math.asin((x_sw - x) / (2 * L))
+    xh, zh = 2.0, 0.8 * math.cos(hip_r)
+    q = _q(xh, zh, hip_r, hip_l)
+    v = np.zeros(7)
+    v[0] = xd
+    fr = _foot(xh, zh, hip_r)
+    s = _plan_state(
+        c, stance=0, foot_x_W=fr[0], foot_z_W=fr[1], x_start_S=-0.15, X_step=X_step,
+        L_des=0.15, E_plan=0.1, t_touchdown=1.0,
+    )  # fmt: skip
+    planner, ctx = _planner(plant, c, s, q, v, [0.0, 380.0, 0.0, 0.0])
+    planner.GetInputPort("desired_orbit_energy").FixValue(ctx, [e_des])
+    new = _update(planner, ctx)
+    E = 0.5 * xd * xd - 0.5 * G / y0 * x * x
+    L_law = math.sqrt(2 * y0 / G * (E - e_des) + X_step * X_step)
+    assert 0.15 < L_law < 1.6 * X  # eq (15) inside the clamps
+    # time for the hip LIP to get from x to X_step, by bisection on its closed form
+    tc = math.sqrt(y0 / G)
+    lo_t, hi_t = 0.0, 1.0
+    for _ in range(200):
+        mid = 0.5 * (lo_t + hi_t)
+        pos = x * math.cosh(mid / tc) + tc * xd * math.sinh(mid / tc)
+        lo_t, hi_t = (mid, hi_t) if pos < X_step else (lo_t, mid)
+    t_rem = lo_t
+    a = 150.0 * 0.8 / (2 * 0.06766 + 5.024 * (0.2**2 + 0.6**2))
+    t1 = 0.5 * (t_rem - xd / a)  # accelerate, then brake to rest at t_rem
+    reach = x_sw + xd * t1 + 0.5 * a * t1 * t1 + 0.5 * (xd + a * t1) ** 2 / a
+    expected = L_law if binds is None else min(L_law, reach - X_step)
+    if binds is None:  # reachable_replan off: nothing is re-planned after the freeze
+        expected = 0.15
+    if binds:
+        assert reach - X_step < L_law
+    elif binds is False:
+        assert reach - X_step > L_law
+    assert new.stance == 0 and new.X_step == X_step
+    assert new.L_des == pytest.approx(expected, rel=1e-9)
+    assert new.E_plan == pytest.approx(E if binds is not None else 0.1, rel=1e-12)
 
 
 # --- swing trajectory source ---------------------------------------------------------------------

@@ -18,6 +18,7 @@ PAPER_PLANNER = {
     "switch": "position",
     "measured_prev_step": False,  # L' is the L_des the last step was planned with
     "catch_step": False,
+    "reachable_replan": False,  # nothing re-planned after a freeze (there is none)
 }
 PAPER_SWING = {
     "shape": "paper",

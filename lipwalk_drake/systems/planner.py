@@ -13,7 +13,8 @@ the new stance leg and stance foot (the actual swing foot point), x_start = -L',
 foot's lift-off position and the step count. (2) planning -- on a switch and while the phase
 s < ``freeze_phase``, (X_step, L_des) = :func:`lipwalk_drake.lip.plan_step` of the current
 orbit energy (eqs 15, 18 and the adaptive trigger); later in the stance L_des is re-planned only
-if the energy moves by more than ``replan_energy`` (a push) before ``replan_phase``. (3) the
+if the energy moves by more than ``replan_energy`` (a push), and (``reachable_replan``) only as
+far as the swing foot can still get and stop before the trigger. (3) the
 weight transfer (``transfer_hold``) ends once the new stance foot carries
 ``swing.transfer_min_force``; (4) ``swing.retime``: the swing curve's phase deficit delta grows
 while the swing foot lags more than ``retime_lag`` behind the curve, and a touchdown counts on the
@@ -35,6 +36,8 @@ transfer's end and the swing's re-timing are kept here), and the
 """
 
 from __future__ import annotations
+
+import math
 
 import numpy as np
 from pydrake.common.value import AbstractValue
@@ -160,9 +163,11 @@ class LipFootPlacementPlanner(LeafSystem):
         lip_model: LipModel,
         q0: np.ndarray,
         time_step: float,
+        swing_accel: float | None = None,
     ) -> None:
         super().__init__()
         self.set_name("lip_planner")
+        self._swing_accel = swing_accel if planner.reachable_replan else None
         self._cfg = planner
         self._sw = swing
         self._model = lip_model
@@ -342,11 +347,19 @@ class LipFootPlacementPlanner(LeafSystem):
                 t_left = p.trigger_min_time - (context.get_time() - s.t_touchdown)
             s.X_step, s.L_des = plan_step(e, x, e_target, m, self._trigger_min, xd, t_left)
             s.E_plan = e
-        elif ph < p.replan_phase and abs(e - s.E_plan) > p.replan_energy:
+        elif p.reachable_replan and abs(e - s.E_plan) > p.replan_energy:
             # A disturbance (a push) changed the energy after the freeze: re-plan L_des for the
             # same trigger.
             b = 2.0 * m.z0 / m.g * (e - e_target) + X_step * X_step
             L = m.lo * m.X if b <= 0.0 else min(max(b**0.5, m.lo * m.X), m.hi * m.X)
+            if self._swing_accel is not None and L > s.L_des:
+                # A longer step only as far as the swing foot can still get, and stop, before
+                # the LIP point reaches the trigger.
+                xs, vs, t_hold = self._swing_state(context, s, q, v)
+                t_rem = lip.time_to_reach(x, xd, X_step, m.z0, m.g) - t_hold
+                if t_rem < math.inf:
+                    reach = xs + lip.reach_distance(max(t_rem, 0.0), vs, self._swing_accel)
+                    L = max(s.L_des, min(L, reach - X_step))
             s.L_des = L
             s.E_plan = e
         if sw.transfer_min_force is not None:
@@ -369,6 +382,21 @@ class LipFootPlacementPlanner(LeafSystem):
                 xd = self._lip.com_velocity_x(ctx)
             self._advance_swing_phase(s, q, x, xd, switch)
         discrete.set_value(0, np.array(state))
+
+    def _swing_state(
+        self, context: Context, s: PlanState, q: np.ndarray, v: np.ndarray
+    ) -> tuple[float, float, float]:
+        """The swing foot's x [m] and xdot [m/s] in S and the shortest time [s] before it may
+        lift off (the weight transfer's minimum, swing.weight_transfer, from the touchdown)."""
+        st = int(s.stance)
+        h = 1e-6  # the foot's velocity by a directional difference along qdot = v
+        xf = model.foot_points(q)[1 - st, 0]
+        xf_h = model.foot_points(q + h * v)[1 - st, 0]
+        t_hold = 0.0
+        if s.transfer_hold > 0.0 or s.t_touchdown < 0.0:
+            since = context.get_time() - s.t_touchdown if s.t_touchdown >= 0.0 else 0.0
+            t_hold = max(self._sw.weight_transfer - since, 0.0)
+        return xf - s.foot_x_W, (xf_h - xf) / h, t_hold
 
     def _catch(
         self,

@@ -43,7 +43,7 @@ def add_walking_controller(
     dt = plant.time_step() if plant.time_step() > 0 else scenario.plant.time_step
     q0 = initial_positions(scenario)
     planner = builder.AddSystem(
-        LipFootPlacementPlanner(plant, cfg.planner, cfg.swing, cfg.lip, q0, dt)
+        LipFootPlacementPlanner(plant, cfg.planner, cfg.swing, cfg.lip, q0, dt, cfg.swing_accel)
     )
     swing = builder.AddSystem(
         SwingTrajectorySource(plant, cfg.swing, cfg.lip, cfg.height_target, cfg.planner.t_min)
