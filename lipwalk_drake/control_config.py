@@ -27,10 +27,13 @@ rejects values the controller cannot honour.
 from __future__ import annotations
 
 import dataclasses as dc
+import math
 from typing import Any, TypeVar
 
+from lipwalk_drake import lip
 from lipwalk_drake.lip import LipModel
 from lipwalk_drake.model import swing_accel_bound
+from lipwalk_drake.swing import PEAK_ACCEL_FACTOR
 
 PAPER = "paper"
 COMPLETED = "completed"
@@ -52,10 +55,21 @@ class PlannerConfig:
     e_des: float = 0.5
     # Height y0 of the hip LIP [m] and the hip-height target H of eq (20). The paper uses 0.75 m.
     height: float = 0.75
-    # Minimum step period T_min [s] of eq (12). 0.25 s: a 0.8 m leg swings through its natural
-    # pendulum half-period (pi*sqrt(0.4/9.81) ~ 0.63 s) about 2.5x as fast under 150 N*m; the
-    # E_max it gives (0.67 J/kg for the hip LIP at X = 0.15 m) admits the paper's E_des = 0.5.
-    t_min: float = 0.25
+    # Minimum step period T_min [s] of eq (12), which sets E_max [null: the swing leg's own,
+    # step_time_min]. The horizontal swing curve (3 s^2 - 2 s^3 in the phase, eqs 27/28 and the
+    # smooth curve alike) asks for a peak acceleration of 6 D / T^2 over its travel D = 4 X in
+    # a steady gait (from X + L behind the stance foot to X + L ahead, L = X), and the hip
+    # torque limit gives the stretched leg's tip at most a = torque_limit * 0.8 m / 2.145 kg m^2
+    # (56 m/s^2 at 150 N m; 45-52 measured with the hips saturated), so T_min =
+    # swing.weight_transfer + sqrt(24 X / a): 0.32 s for the COM LIP (X = 0.195 m, E_max =
+    # 0.65 J/kg), 0.25 s for the paper's hip LIP (X = 0.15 m, 0.65). Faster, the swing lands
+    # short of its foothold, the step adds energy instead of removing it and the gait runs
+    # away: measured, E_des 0.65 walks and 0.7 falls (docs/tuning.md).
+    t_min: float | None = None
+    # Duration of a catch step's swing [s] (catch_step). Its travel, from the trailing foot to
+    # at most com_step_max_ratio X = 0.21 m behind the COM, is at most ~0.4 m: the weight
+    # transfer's 0.03 s + sqrt(6 * 0.4 m / 56 m/s^2) = 0.24 s, so 0.25 s.
+    catch_time: float = 0.25
     # Friction the plan counts on [-]: the planner's trigger X (eq 11), its clamps (eq 18), the
     # E_max of eq 12 and the controller's friction limit use mu_plan = min(contact.mu, mu_design).
     # Friction bounds a step (eq 10: |x| < mu y0), it does not set its length: above mu_design
@@ -390,6 +404,51 @@ def walking_config(
     return WalkingConfig(planner, swing, controller, lip_model(planner, mu), height, accel)
 
 
+def step_time_min(cfg: WalkingConfig) -> float:
+    """T_min [s] of eq (12): planner.t_min, or (null) the swing leg's shortest steady step,
+    swing.weight_transfer + sqrt(6 * 4 X / a): the swing curve's peak acceleration 6 D / T^2
+    (lipwalk_drake.swing.PEAK_ACCEL_FACTOR) over its steady travel D = 4 X (X the LIP's
+    trigger [m]) at the tip acceleration a [m/s^2] the torque limit gives the stretched leg
+    (model.swing_accel_bound)."""
+    if cfg.planner.t_min is not None:
+        return cfg.planner.t_min
+    a = swing_accel_bound(cfg.controller.torque_limit)
+    return cfg.swing.weight_transfer + math.sqrt(PEAK_ACCEL_FACTOR * 4.0 * cfg.lip.X / a)
+
+
+@dc.dataclass(frozen=True)
+class EnergyBound:
+    """E_max of eq (12) for the LIP a walking controller plans with: the orbit energy [J/kg]
+    whose stance from -X to X [m] lasts T_min [s] at LIP height z0 [m]."""
+
+    e_max: float
+    X: float
+    t_min: float
+    z0: float
+    point: str
+
+    def __str__(self) -> str:
+        return (
+            f"eq 12 for the {self.point} LIP: X = {self.X:.4f} m, T_min = {self.t_min:.3f} s, "
+            f"z0 = {self.z0} m"
+        )
+
+
+def energy_bound(
+    planner: PlannerConfig, swing: SwingConfig, controller: ControllerConfig, mu: float
+) -> EnergyBound:
+    """The one E_max (eq 12) of a scenario's walking controller on a floor of friction ``mu``:
+    for the LIP point in use (:func:`walking_config`) with T_min of :func:`step_time_min`.
+    Validation, plots, the sweep's and the suite's bound and live mode's slider all use it.
+    Without a walking controller (controller.mode "hold") the completed controller's."""
+    if controller.mode not in (PAPER, COMPLETED):
+        controller = dc.replace(controller, mode=COMPLETED)
+    cfg = walking_config(planner, swing, controller, mu)
+    t_min = step_time_min(cfg)
+    m = cfg.lip
+    return EnergyBound(lip.e_max(m.X, t_min, m.z0), m.X, t_min, m.z0, m.point)
+
+
 def _check(cond: bool, field: str, value: object, limit: str) -> None:
     if not cond:
         raise ValueError(f"{field} = {value!r} is out of range: {limit}")
@@ -404,7 +463,6 @@ def check_configs(
     Raises:
         ValueError: "<field> = <value> is out of range: <limit>", for the first offending field.
     """
-    from lipwalk_drake import lip
     from lipwalk_drake.model import LEG_LENGTH, leg_reach
 
     pl, sw, ct = planner, swing, controller
@@ -414,7 +472,8 @@ def check_configs(
         pl.height,
         f"must be in (0, {LEG_LENGTH}) m, the stretched leg",
     )
-    _check(pl.t_min > 0, "planner.t_min", pl.t_min, "must be > 0 s")
+    _check(pl.t_min is None or pl.t_min > 0, "planner.t_min", pl.t_min, "must be > 0 s, or null")
+    _check(pl.catch_time > 0, "planner.catch_time", pl.catch_time, "must be > 0 s")
     _check(pl.trigger_ratio > 0, "planner.trigger_ratio", pl.trigger_ratio, "must be > 0")
     _check(
         0 < pl.step_min_ratio <= pl.step_max_ratio,
@@ -425,14 +484,6 @@ def check_configs(
     _check(pl.mu_design > 0, "planner.mu_design", pl.mu_design, "must be > 0")
     mu_plan = planning_mu(mu, pl)
     x_trig = lip.step_trigger(mu_plan, pl.height, pl.trigger_ratio)
-    e_max = lip.e_max(x_trig, pl.t_min, pl.height)
-    _check(
-        0 <= pl.e_des <= e_max,
-        "planner.e_des",
-        pl.e_des,
-        f"must be in [0, E_max = {e_max:.4f}] J/kg (eq 12 with X = {x_trig:.4f} m, "
-        f"T_min = {pl.t_min} s, y0 = {pl.height} m)",
-    )
     reach = leg_reach(pl.height)
     longest = pl.step_max_ratio * x_trig
     _check(
@@ -482,3 +533,10 @@ def check_configs(
         _check(len(g) == 4, f"controller.{name}", g, "4 values: theta, y_hip, x_swing, y_swing")
         _check(all(x > 0 for x in g), f"controller.{name}", g, "every gain must be > 0")
     _check(ct.torque_limit > 0, "controller.torque_limit", ct.torque_limit, "must be > 0 N*m")
+    bound = energy_bound(pl, sw, ct, mu)
+    _check(
+        0 <= pl.e_des <= bound.e_max,
+        "planner.e_des",
+        pl.e_des,
+        f"must be in [0, E_max = {bound.e_max:.4f}] J/kg ({bound})",
+    )

@@ -179,20 +179,11 @@ def check_live_arguments(
 
 
 def e_des_range(scenario: Scenario) -> tuple[float, float]:
-    """The slider's range [J/kg]: 0 to E_max of eq (12).
-
-    Until issue 14 item 4 makes one E_max, the smaller of the two in use: the bound scenario
-    validation enforces (the hip LIP: X = trigger_ratio mu H, y0 = H) and the one plotted for
-    the planner's LIP point (:func:`lipwalk_drake.analysis.measures.e_max_of`).
-    """
-    from lipwalk_drake import lip
+    """The slider's range [J/kg]: 0 to the one E_max of eq (12), the bound validation enforces
+    (:func:`lipwalk_drake.analysis.measures.e_max_of`)."""
     from lipwalk_drake.analysis.measures import e_max_of
-    from lipwalk_drake.control_config import planning_mu
 
-    pl = scenario.planner
-    x_hip = lip.step_trigger(planning_mu(scenario.contact.mu, pl), pl.height, pl.trigger_ratio)
-    bound = min(lip.e_max(x_hip, pl.t_min, pl.height), e_max_of(scenario))
-    return 0.0, float(bound)
+    return 0.0, float(e_max_of(scenario))
 
 
 class LiveControls(LeafSystem):

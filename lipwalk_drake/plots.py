@@ -30,6 +30,7 @@ from matplotlib.figure import Figure
 from matplotlib.ticker import MaxNLocator
 
 from lipwalk_drake.analysis.measures import (
+    e_bound_of,
     e_max_of,
     push_intervals,
     stance_force,
@@ -287,7 +288,7 @@ def steps_figure(runs: Sequence[Run], labels: Sequence[str] | None = None) -> Fi
             )
         ax_p.plot(n, s["period"], "o-", color=c, ms=4, lw=1.0, label=f"{lab}: period")
         ax_e.plot(n, s["energy"], "o-", color=c, ms=4, lw=1.0, label=f"{lab}: mean E")
-        t_mins.add(float(r.scenario.planner.t_min))
+        t_mins.add(round(e_bound_of(r.scenario).t_min, 6))
         e_marks.add(("E_des", float(r.scenario.planner.e_des)))
         e_marks.add(("E_max", round(e_max_of(r.scenario), 6)))
     for tm in sorted(t_mins):

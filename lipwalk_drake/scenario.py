@@ -20,7 +20,7 @@ from lipwalk_drake.control_config import (
     SwingConfig,
     WalkingConfig,
     check_configs,
-    planning_mu,
+    energy_bound,
     walking_config,
 )
 from lipwalk_drake.resources import data_dir
@@ -556,11 +556,8 @@ def validate_speed_commands(scenario) -> None:
     Raises:
         ScenarioError: naming ``speed_commands[i].<field>``, its value and the limit.
     """
-    from lipwalk_drake import lip
-
-    pl = scenario.planner
-    x_trig = lip.step_trigger(planning_mu(scenario.contact.mu, pl), pl.height, pl.trigger_ratio)
-    e_max = lip.e_max(x_trig, pl.t_min, pl.height)
+    s = scenario
+    e_max = energy_bound(s.planner, s.swing, s.controller, s.contact.mu).e_max
     last = -math.inf
     for i, c in enumerate(scenario.speed_commands):
         where = f"speed_commands[{i}]"

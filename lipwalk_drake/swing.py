@@ -17,6 +17,12 @@ import math
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
 
+#: Peak of |d^2 b / ds^2| of the horizontal swing profile b(s) = 3 s^2 - 2 s^3 (eqs 27/28 and the
+#: smooth curve alike): 6, at lift-off and at landing. A swing of travel D [m] in T [s] asks its
+#: foot for up to 6 D / T^2 [m/s^2] (with a uniform phase rate), which sets the shortest step
+#: the leg can make (control_config.step_time_min).
+PEAK_ACCEL_FACTOR = 6.0
+
 _HALF_PI = 0.5 * math.pi
 
 

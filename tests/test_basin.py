@@ -287,7 +287,10 @@ def test_the_lip_bound_is_the_sweeps_from_one_lip_reference():
     ref = lip_reference(a, 2.0, 2.4, sc)
     z0, X, g = 0.61, 0.8 * 0.4 * 0.61, 9.81
     assert ref["z0"] == pytest.approx(z0) and ref["X"] == pytest.approx(X)
-    r = np.exp(-0.25 / np.sqrt(z0 / g))  # planner.t_min = 0.25 s
+    # T_min: the 30 ms weight transfer + sqrt(6 * 4 X / a), a = 150 N m * 0.8 m / I_leg at the hip
+    i_leg = 2 * 0.06766 + 5.024 * (0.2**2 + 0.6**2)
+    t_min = 0.03 + np.sqrt(24 * X / (150 * 0.8 / i_leg))
+    r = np.exp(-t_min / np.sqrt(z0 / g))
     e_max = 2 * g * X * X * r / (z0 * (1 - r) ** 2)
     assert ref["e_max"] == pytest.approx(e_max)
     # phase 0.25 of the step from 2.0 to 2.4 s: t = 2.1 s, x = 0.25 m

@@ -181,12 +181,17 @@ def test_orbit_energy_draws_e_des_and_e_max():
     (ax,) = fig.axes
     lines = _hlines(ax)
     assert 0.25 in lines
-    e_max = lip.e_max(0.5 * 0.5 * 0.75, run.scenario.planner.t_min, 0.75)  # eq (12)
+    # eq (12) with T_min = sqrt(6 * 4 X / a) (no weight transfer in paper mode), a = the
+    # hip torque limit (synthetic_run: 120 N m) x 0.8 m over the stretched leg's hip inertia
+    a = 120 * 0.8 / (2 * 0.06766 + 5.024 * (0.2**2 + 0.6**2))
+    x = 0.5 * 0.5 * 0.75
+    e_max = lip.e_max(x, (24 * x / a) ** 0.5, 0.75)
     assert any(abs(y - e_max) < 1e-5 for y in lines), (lines, e_max)
     # A floor with more friction than the plan counts on does not raise E_max.
     run.scenario.planner.mu_design = 0.4
     lines = _hlines(plots.orbit_energy_figure([run]).axes[0])
-    e_max = lip.e_max(0.5 * 0.4 * 0.75, run.scenario.planner.t_min, 0.75)
+    x = 0.5 * 0.4 * 0.75
+    e_max = lip.e_max(x, (24 * x / a) ** 0.5, 0.75)
     assert any(abs(y - e_max) < 1e-5 for y in lines), (lines, e_max)
 
 

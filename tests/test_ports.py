@@ -91,7 +91,7 @@ def systems(plant_and_context):
     q0 = np.array([0.0, 0.78, 0.0, 0.2, 0.0, -0.2, 0.0])
     return (
         LipFootPlacementPlanner(plant, c.planner, c.swing, c.lip, q0, 0.001),
-        SwingTrajectorySource(plant, c.swing, c.lip, c.height_target, c.planner.t_min),
+        SwingTrajectorySource(plant, c.swing, c.lip, c.height_target, c.planner.catch_time),
         TaskSpaceController(plant, c.controller, c.lip, c.swing.weight_transfer, 0.001),
     )
 

@@ -265,7 +265,9 @@ def test_planner_replan_after_a_push_is_bounded_by_the_swing_foots_reach(plant, 
 
 
 def _swing(plant, cfg, s: np.ndarray, q: np.ndarray, v: np.ndarray, t: float = 1.0):
-    src = SwingTrajectorySource(plant, cfg.swing, cfg.lip, cfg.height_target, cfg.planner.t_min)
+    src = SwingTrajectorySource(
+        plant, cfg.swing, cfg.lip, cfg.height_target, cfg.planner.catch_time
+    )
     ctx = src.CreateDefaultContext()
     ctx.SetTime(t)
     src.GetInputPort("plant_state").FixValue(ctx, np.concatenate([q, v]))
@@ -454,7 +456,8 @@ def test_controller_saturates_each_torque_at_the_limit(plant, beta, phi):
     +-10 N m (both stance joints, 21-40 N m, and the swing hip, 15.4 N m) is clamped to
     exactly +-10 while the swing knee's 3.8 N m passes unchanged; the diagnostics keep the
     model's unclamped residual."""
-    g = _cfg("paper", "controller.torque_limit=10.0")
+    # (T_min given: the swing of a 10 N m leg could not make a step at E_des 0.5)
+    g = _cfg("paper", "controller.torque_limit=10.0", "planner.t_min=0.25")
     ctrl, ctx = _controller(plant, g, *_static_case(g, beta, phi, "hip"))
     tau_hand, g5 = _gravity(beta, phi)
     tau = ctrl.GetOutputPort("actuation").Eval(ctx)

@@ -15,7 +15,13 @@ from typing import TYPE_CHECKING, NamedTuple
 import numpy as np
 
 from lipwalk_drake import lip, metrics, model
-from lipwalk_drake.control_config import WalkingConfig, planning_mu, walking_config
+from lipwalk_drake.control_config import (
+    EnergyBound,
+    WalkingConfig,
+    energy_bound,
+    planning_mu,
+    walking_config,
+)
 
 if TYPE_CHECKING:  # pragma: no cover
     from lipwalk_drake.scenario import Scenario
@@ -96,7 +102,7 @@ def lip_reference(
     (each phase p at the first sample at or after t0 + p (t1 - t0)): ``phases`` [-], the LIP
     point's ``x`` [m] from the stance foot and ``xdot`` [m/s] (:func:`lip_series`), its orbit
     energy ``e`` [J/kg] (eq 3); and the LIP's ``z0`` [m], step trigger ``X`` [m] and ``e_max``
-    [J/kg] (eq 12 with planner.t_min). Lists and floats (plain data for any worker).
+    [J/kg] (:func:`e_max_of`). Lists and floats (plain data for any worker).
     """
     geo = lip_geometry(scenario)
     x, xd = lip_series(arrays, geo.point)
@@ -106,7 +112,7 @@ def lip_reference(
     return {
         "z0": geo.z0,
         "X": geo.X,
-        "e_max": lip.e_max(geo.X, scenario.planner.t_min, geo.z0),
+        "e_max": e_max_of(scenario),
         "phases": phases.tolist(),
         "x": x[idx].astype(float).tolist(),
         "xdot": xd[idx].astype(float).tolist(),
@@ -114,10 +120,18 @@ def lip_reference(
     }
 
 
+def e_bound_of(scenario: Scenario) -> EnergyBound:
+    """:func:`lipwalk_drake.control_config.energy_bound` of the scenario: E_max [J/kg] with the
+    X [m], T_min [s] and z0 [m] it is computed from."""
+    s = scenario
+    return energy_bound(s.planner, s.swing, s.controller, s.contact.mu)
+
+
 def e_max_of(scenario: Scenario) -> float:
-    """E_max of eq (12) [J/kg] for the planner's LIP (X and z0 of :func:`lip_geometry`)."""
-    g = lip_geometry(scenario)
-    return lip.e_max(g.X, scenario.planner.t_min, g.z0)
+    """The one E_max of eq (12) [J/kg]: for the planner's LIP with T_min of
+    :func:`lipwalk_drake.control_config.step_time_min`
+    (:func:`lipwalk_drake.control_config.energy_bound`)."""
+    return e_bound_of(scenario).e_max
 
 
 def energy_target(scenario: Scenario) -> float:

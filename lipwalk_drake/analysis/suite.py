@@ -203,14 +203,14 @@ def judge_case(scenario, r) -> dict:
 
 
 def _bound(scenario, a: dict) -> dict:
-    from lipwalk_drake.analysis.measures import lip_geometry, lip_series
+    from lipwalk_drake.analysis.measures import e_max_of, lip_geometry, lip_series
 
     if not scenario.pushes:
         return {"e_push": math.nan, "e_max": math.nan, "recoverable": True}
     p = scenario.pushes[0]
     geo = lip_geometry(scenario)
     z0 = geo.z0
-    e_max = lip.e_max(geo.X, scenario.planner.t_min, z0)
+    e_max = e_max_of(scenario)
     x, xd = lip_series(a, geo.point)
     k = min(int(np.searchsorted(a["t"], p.start - 1e-9)), len(a["t"]) - 1)
     dv = p.force_x * p.duration / model.TOTAL_MASS

@@ -309,7 +309,7 @@ class LipFootPlacementPlanner(LeafSystem):
             f = self._forces_in.Eval(context)
             since = context.get_time() - s.t_catch
             switch = (
-                since >= p.touchdown_min_ratio * p.t_min  # the catch swing lasts t_min
+                since >= p.touchdown_min_ratio * p.catch_time  # the catch swing's duration
                 and f[2 * (1 - stance) + 1] > p.touchdown_force
             )
         elif p.switch == "position":
@@ -429,7 +429,7 @@ class LipFootPlacementPlanner(LeafSystem):
             s.catch_vx0_S = (feet_h[1 - st, 0] - feet[1 - st, 0]) / h
             s.catch_vy0_S = (feet_h[1 - st, 1] - feet[1 - st, 1]) / h
             s.swing_lag, s.swing_rate = 0.0, 1.0
-        tau = s.t_catch + self._cfg.t_min - t  # the catch swing lasts t_min
+        tau = s.t_catch + self._cfg.catch_time - t  # the catch swing's duration
         e_catch = self._cfg.catch_energy
         s.catch_foot_S = lip.catch_foothold(x, xd, tau, e_catch, m.hi * m.X, m.z0, m.g)[0]
 

@@ -91,7 +91,7 @@ class SwingTrajectorySource(LeafSystem):
         lip_model: the planner's LIP (its point is the phase variable).
         height_target: the vertical task's target over the stance foot [m] (the COM height
             or the hip height H of eq 20, by controller.height_task).
-        catch_time: a catch step's swing duration [s] (planner.t_min).
+        catch_time: a catch step's swing duration [s] (planner.catch_time).
     """
 
     def __init__(

@@ -46,7 +46,7 @@ def add_walking_controller(
         LipFootPlacementPlanner(plant, cfg.planner, cfg.swing, cfg.lip, q0, dt, cfg.swing_accel)
     )
     swing = builder.AddSystem(
-        SwingTrajectorySource(plant, cfg.swing, cfg.lip, cfg.height_target, cfg.planner.t_min)
+        SwingTrajectorySource(plant, cfg.swing, cfg.lip, cfg.height_target, cfg.planner.catch_time)
     )
     ctrl = builder.AddSystem(
         TaskSpaceController(plant, cfg.controller, cfg.lip, cfg.swing.weight_transfer, dt)

@@ -27,6 +27,7 @@ import numpy as np
 
 from lipwalk_drake import lip, model
 from lipwalk_drake.analysis.measures import (
+    e_max_of,
     energy_target,
     lip_geometry,
     lip_reference,
@@ -236,7 +237,7 @@ def measure_cell(
     geo = lip_geometry(scenario)
     z0 = geo.z0
     target = energy_target(scenario)
-    e_max = lip.e_max(geo.X, scenario.planner.t_min, z0)
+    e_max = e_max_of(scenario)
     x, xd = lip_series(a, geo.point)
     k = min(int(np.searchsorted(a["t"], onset - 1e-9)), len(a["t"]) - 1)
     dv = impulse / model.TOTAL_MASS
