@@ -119,3 +119,54 @@ def test_a_hold_scenario_has_no_walking_settings():
     s = load_scenario(DIAGRAMS / "bare_plant_hold.yaml")
     with pytest.raises(ValueError, match="hold"):
         walking_config(s.planner, s.swing, s.controller, s.contact.mu)
+
+
+def _e_max_by_hand(X: float, z0: float, transfer: float, torque: float) -> float:
+    """Eq (12) with T_min = transfer + sqrt(6 * 4 X / a), a = torque * 0.8 m / I_leg (the
+    stretched Table 1 leg about its hip: 2 * 0.06766 + 5.024 * (0.2^2 + 0.6^2) kg m^2)."""
+    import math
+
+    a = torque * 0.8 / (2 * 0.06766 + 5.024 * (0.2**2 + 0.6**2))
+    t_min = transfer + math.sqrt(24 * X / a)
+    r = math.exp(-t_min / math.sqrt(z0 / 9.81))
+    return 2 * 9.81 * X * X * r / (z0 * (1 - r) ** 2)
+
+
+@pytest.mark.parametrize(
+    "overrides, X, z0, transfer, torque",
+    [
+        ([], 0.8 * 0.4 * 0.61, 0.61, 0.03, 150.0),  # the COM LIP at E_des 0.5
+        (["controller.mode=paper"], 0.5 * 0.4 * 0.75, 0.75, 0.0, 150.0),  # the hip LIP
+        (["controller.torque_limit=120"], 0.8 * 0.4 * 0.61, 0.61, 0.03, 120.0),
+        (["controller.torque_limit=200", "contact.mu=0.8"], 0.8 * 0.4 * 0.61, 0.61, 0.03, 200.0),
+    ],
+)
+def test_one_e_max_in_validation_plots_sweep_and_live(overrides, X, z0, transfer, torque):
+    """Issue 14 item 4: one E_max per scenario, for the LIP point in use with T_min from the
+    swing leg, computed here by hand; validation accepts E_des just under it and rejects just
+    over it naming the field and that limit; the plots' / sweep's / suite's e_max_of and live
+    mode's slider give the same number."""
+    from lipwalk_drake.analysis.measures import e_max_of
+    from lipwalk_drake.live import e_des_range
+    from lipwalk_drake.scenario import ScenarioError
+
+    e_max = _e_max_by_hand(X, z0, transfer, torque)
+    s = _load(*overrides)
+    assert e_max_of(s) == pytest.approx(e_max, rel=1e-9)
+    assert e_des_range(s) == (0.0, pytest.approx(e_max, rel=1e-9))
+    _load(*overrides, f"planner.e_des={e_max - 1e-4}")
+    with pytest.raises(ScenarioError, match=rf"planner.e_des .*E_max = {e_max:.4f}"):
+        _load(*overrides, f"planner.e_des={e_max + 1e-4}")
+
+
+def test_an_explicit_t_min_sets_e_max():
+    """planner.t_min given: eq (12) with it, not the swing's."""
+    import math
+
+    from lipwalk_drake.analysis.measures import e_max_of
+
+    X, z0 = 0.8 * 0.4 * 0.61, 0.61
+    r = math.exp(-0.25 / math.sqrt(z0 / 9.81))
+    assert e_max_of(_load("planner.t_min=0.25")) == pytest.approx(
+        2 * 9.81 * X * X * r / (z0 * (1 - r) ** 2), rel=1e-9
+    )
