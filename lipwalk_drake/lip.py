@@ -277,9 +277,16 @@ def plan_step(
             u = t_left / tc
             X_step = max(X_step, x * math.cosh(u) + tc * xd * math.sinh(u))
         X_step = min(X, X_step)
-    b = a + X_step * X_step
-    L = lip.lo * X if b <= 0.0 else min(max(math.sqrt(b), lip.lo * X), L_max)
-    return X_step, L
+    return X_step, step_length(E, X_step, e_target, lip)
+
+
+def step_length(E: float, X_step: float, e_target: float, lip: LipModel) -> float:
+    """L_des [m] for a step at X_step [m] from the orbit energy E [J/kg]: eq (15) toward
+    ``e_target`` [J/kg], clamped by eq (18) to [lo X, hi X] (X the LIP's trigger); lo X when the
+    target is out of reach below (b <= 0). The one home of the foot placement law."""
+    b = 2.0 * lip.z0 / lip.g * (E - e_target) + X_step * X_step
+    X = lip.X
+    return lip.lo * X if b <= 0.0 else min(max(math.sqrt(b), lip.lo * X), lip.hi * X)
 
 
 def simulate_steps(

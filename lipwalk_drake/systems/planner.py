@@ -350,8 +350,7 @@ class LipFootPlacementPlanner(LeafSystem):
         elif p.reachable_replan and abs(e - s.E_plan) > p.replan_energy:
             # A disturbance (a push) changed the energy after the freeze: re-plan L_des for the
             # same trigger.
-            b = 2.0 * m.z0 / m.g * (e - e_target) + X_step * X_step
-            L = m.lo * m.X if b <= 0.0 else min(max(b**0.5, m.lo * m.X), m.hi * m.X)
+            L = lip.step_length(e, X_step, e_target, m)
             if self._swing_accel is not None and L > s.L_des:
                 # A longer step only as far as the swing foot can still get, and stop, before
                 # the LIP point reaches the trigger.
