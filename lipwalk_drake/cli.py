@@ -369,11 +369,15 @@ def _cmd_diagram(args: argparse.Namespace) -> int:
 
 
 def _cmd_show_config(args: argparse.Namespace) -> int:
+    from lipwalk_drake.control_config import energy_bound
     from lipwalk_drake.scenario import dump_scenario
 
     scenario = load_scenario(args.scenario, list(args.overrides))
     sets = "".join(f" --set {o}" for o in args.overrides)
     print(f"# lipwalk show-config {args.scenario}{sets}: every field, defaults included")
+    s = scenario
+    bound = energy_bound(s.planner, s.swing, s.controller, s.contact.mu)
+    print(f"# E_max = {bound.e_max:.4f} J/kg, the largest planner.e_des ({bound})")
     print(dump_scenario(scenario), end="")
     return 0
 

@@ -444,6 +444,10 @@ def test_show_config_prints_every_field_resolved_and_loads_back(tmp_path):
     assert again == load_scenario("paper_edes0", sets)
     assert again.contact.mu == 0.35 and again.planner.e_des == 0.0
     assert again.planner.freeze_phase is None  # written as null, not left to its default
+    from lipwalk_drake.analysis.measures import e_max_of
+
+    # the one E_max (eq 12) it admits, as a comment the YAML loader skips
+    assert f"# E_max = {e_max_of(again):.4f} J/kg, the largest planner.e_des" in proc.stdout
 
     def leaves(cls, prefix=""):
         for f in dc.fields(cls):
