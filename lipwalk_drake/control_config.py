@@ -64,7 +64,9 @@ class PlannerConfig:
     # swing.weight_transfer + sqrt(24 X / a): 0.32 s for the COM LIP (X = 0.195 m, E_max =
     # 0.65 J/kg), 0.25 s for the paper's hip LIP (X = 0.15 m, 0.65). Faster, the swing lands
     # short of its foothold, the step adds energy instead of removing it and the gait runs
-    # away: measured, E_des 0.65 walks and 0.7 falls (docs/tuning.md).
+    # away: measured, E_des 0.68 walks and 0.7 falls at 150 N m, 0.5 / 0.6 at 120 N m; at
+    # 200 N m (E_max 0.87) 0.8 falls, another limit first: a bound, not a promise
+    # (docs/tuning.md).
     t_min: float | None = None
     # Duration of a catch step's swing [s] (catch_step). Its travel, from the trailing foot to
     # at most com_step_max_ratio X = 0.21 m behind the COM, is at most ~0.4 m: the weight

@@ -288,9 +288,10 @@ def steps_figure(runs: Sequence[Run], labels: Sequence[str] | None = None) -> Fi
             )
         ax_p.plot(n, s["period"], "o-", color=c, ms=4, lw=1.0, label=f"{lab}: period")
         ax_e.plot(n, s["energy"], "o-", color=c, ms=4, lw=1.0, label=f"{lab}: mean E")
-        t_mins.add(round(e_bound_of(r.scenario).t_min, 6))
+        bound = e_bound_of(r.scenario)
+        t_mins.add(round(bound.t_min, 6))
         e_marks.add(("E_des", float(r.scenario.planner.e_des)))
-        e_marks.add(("E_max", round(e_max_of(r.scenario), 6)))
+        e_marks.add(("E_max", round(bound.e_max, 6)))
     for tm in sorted(t_mins):
         ax_p.axhline(tm, color=LIMIT_COLOR, ls="--", lw=1.0, label=f"T_min = {tm:g} s")
     for name, v in sorted(e_marks):

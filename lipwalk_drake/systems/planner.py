@@ -98,6 +98,22 @@ class LipState:
         return self._plant.CalcCenterOfMassTranslationalVelocityInWorld(plant_context)[0]
 
 
+def _swing_foot_S(s: PlanState, q: np.ndarray, v: np.ndarray) -> tuple[float, float, float, float]:
+    """The swing foot point's (x, y) [m] and (xdot, ydot) [m/s] in S (about planner state
+    ``s``'s stance foot) at plant positions ``q`` and velocities ``v``; the velocity by a
+    directional difference of the closed-form kinematics along qdot = v."""
+    st = int(s.stance)
+    h = 1e-6
+    feet = model.foot_points(q)
+    feet_h = model.foot_points(q + h * v)
+    return (
+        feet[1 - st, 0] - s.foot_x_W,
+        feet[1 - st, 1] - s.foot_z_W,
+        (feet_h[1 - st, 0] - feet[1 - st, 0]) / h,
+        (feet_h[1 - st, 1] - feet[1 - st, 1]) / h,
+    )
+
+
 def trigger_min(planner: PlannerConfig) -> float | None:
     """The adaptive trigger's closest trigger as a multiple of X; None without it (the paper's
     trigger is X)."""
@@ -153,6 +169,8 @@ class LipFootPlacementPlanner(LeafSystem):
         lip_model: the LIP it plans with (z0, X, clamps).
         q0: the plant positions it starts at (:func:`initial_state`).
         time_step: the update period [s] (the plant's).
+        swing_accel: the swing foot's acceleration bound [m/s^2] that bounds a re-plan
+            (planner.reachable_replan); None: a re-plan is not bounded by the swing's reach.
     """
 
     def __init__(
@@ -167,7 +185,7 @@ class LipFootPlacementPlanner(LeafSystem):
     ) -> None:
         super().__init__()
         self.set_name("lip_planner")
-        self._swing_accel = swing_accel if planner.reachable_replan else None
+        self._swing_accel = swing_accel
         self._cfg = planner
         self._sw = swing
         self._model = lip_model
@@ -387,15 +405,12 @@ class LipFootPlacementPlanner(LeafSystem):
     ) -> tuple[float, float, float]:
         """The swing foot's x [m] and xdot [m/s] in S and the shortest time [s] before it may
         lift off (the weight transfer's minimum, swing.weight_transfer, from the touchdown)."""
-        st = int(s.stance)
-        h = 1e-6  # the foot's velocity by a directional difference along qdot = v
-        xf = model.foot_points(q)[1 - st, 0]
-        xf_h = model.foot_points(q + h * v)[1 - st, 0]
+        x_sw, _, vx_sw, _ = _swing_foot_S(s, q, v)
         t_hold = 0.0
         if s.transfer_hold > 0.0 or s.t_touchdown < 0.0:
             since = context.get_time() - s.t_touchdown if s.t_touchdown >= 0.0 else 0.0
             t_hold = max(self._sw.weight_transfer - since, 0.0)
-        return xf - s.foot_x_W, (xf_h - xf) / h, t_hold
+        return x_sw, vx_sw, t_hold
 
     def _catch(
         self,
@@ -417,16 +432,9 @@ class LipFootPlacementPlanner(LeafSystem):
             )
             if switch or in_transfer or lip.capture_point(x, xd, m.z0, m.g) >= 0.0:
                 return
-            st = int(s.stance)
-            feet = model.foot_points(q)
-            h = 1e-6  # the foot's velocity by a directional difference along qdot = v
-            feet_h = model.foot_points(q + h * v)
             s.catch = 1.0
             s.t_catch = t
-            s.catch_x0_S = feet[1 - st, 0] - s.foot_x_W
-            s.catch_y0_S = feet[1 - st, 1] - s.foot_z_W
-            s.catch_vx0_S = (feet_h[1 - st, 0] - feet[1 - st, 0]) / h
-            s.catch_vy0_S = (feet_h[1 - st, 1] - feet[1 - st, 1]) / h
+            s.catch_x0_S, s.catch_y0_S, s.catch_vx0_S, s.catch_vy0_S = _swing_foot_S(s, q, v)
             s.swing_lag, s.swing_rate = 0.0, 1.0
         tau = s.t_catch + self._cfg.catch_time - t  # the catch swing's duration
         e_catch = self._cfg.catch_energy
