@@ -311,9 +311,12 @@ class ControllerConfig:
     # the phase-coupled swing terms included) is replaced by the feasible one nearest to the
     # command in the weighted norm qp_weights, subject to the same friction margin and torque
     # limit (tau and lambda are affine in r; a 4-variable QP solved by a small active set).
-    # "beta_qp": beta, and the "qp" from the beta = 0 command when that is itself infeasible.
-    # "beta": the cheapest, and the others walk no more cases (docs/tuning.md).
-    feasibility: str = completion("beta", paper="beta")
+    # "beta_qp": beta, and the "qp" from the beta = 0 command when that is itself infeasible:
+    # the swing gives way first, then, only if the posture rows alone would pull on the ground,
+    # leave its cone or pass the torque limit, every row (weighted). With "beta" such a command
+    # goes out as it is (after a forward push the predicted stance-foot Fz went to -195 N and
+    # the foot slid 15 mm); the QP runs on those ticks only (docs/results.md).
+    feasibility: str = completion("beta_qp", paper="beta")
     # During the weight-transfer time, once the trailing foot has left the ground (its normal
     # force < 1 N) and the command is infeasible, use the nearest feasible whole task
     # acceleration (the "qp" feasibility) [False: no friction or torque check in the

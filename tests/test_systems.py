@@ -519,3 +519,27 @@ def test_qp_feasibility_without_a_friction_limit(plant):
     assert diag[0] == 1.0
     assert diag[2] == pytest.approx(M_TOTAL * G, rel=1e-9)
     assert np.all(np.isfinite(ctrl.GetOutputPort("actuation").Eval(ctx)))
+
+
+@pytest.mark.parametrize("feasibility", ["beta", "beta_qp"])
+def test_an_infeasible_posture_command_is_made_feasible(plant, feasibility):
+    """Issue 11: the COM-height target 5 cm below the COM at rest (kp 400: 20 m/s^2 down, more
+    than g) asks for a pull on the ground, which no scaling of the swing rows removes. "beta"
+    passes it on (predicted Fz < 0, every torque at the limit); "beta_qp" replaces it by the
+    nearest feasible task acceleration: the predicted stance-foot force inside the controller's
+    cone (|Fx| <= friction_margin mu Fz, Fz > 0) with every torque within the limit."""
+    g = _cfg("completed", f"controller.feasibility={feasibility}")
+    q, plan, tgt = _static_case(g, 0.15, 0.3, "com")
+    TaskTargets(tgt).P_des[1] -= 0.05
+    ctrl, ctx = _controller(plant, g, q, plan, tgt)
+    flag, fx, fz, _ = ctrl.GetOutputPort("diagnostics").Eval(ctx)
+    tau = ctrl.GetOutputPort("actuation").Eval(ctx)
+    lim = g.controller.torque_limit
+    if feasibility == "beta":
+        assert flag == 0.0 and fz < 0.0
+        np.testing.assert_array_equal(np.abs(tau), lim)
+    else:
+        assert flag == -1.0
+        assert fz > 0.0
+        assert abs(fx) <= g.controller.friction_margin * g.lip.mu * fz * (1 + 1e-9)
+        assert np.max(np.abs(tau)) <= lim * (1 + 1e-9)
