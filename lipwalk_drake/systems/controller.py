@@ -380,10 +380,9 @@ class TaskSpaceController(LeafSystem):
             beta = b2
         if cfg.feasibility == "beta_qp" and not in_transfer and beta <= 0.0:
             # beta = 0 may itself be infeasible (the unscaled rows alone): then the nearest
-            # feasible whole task acceleration to the beta = 0 command.
-            r0 = [a + 0.0 * b for a, b in zip(ra, rb)]
+            # feasible whole task acceleration to the beta = 0 command, ra.
             if self._infeasible(ta, la, fz_meas):
-                tau, diag = self._qp(t, J, sh, r0, fz_meas, False)
+                tau, diag = self._qp(t, J, sh, ra, fz_meas, False)
                 return tau, (-1.0, *diag[1:])
         tau = [a + beta * b for a, b in zip(ta.tolist(), tb.tolist())]
         lam = [a + beta * b for a, b in zip(la.tolist(), lb.tolist())]
