@@ -311,11 +311,15 @@ class ControllerConfig:
     # the phase-coupled swing terms included) is replaced by the feasible one nearest to the
     # command in the weighted norm qp_weights, subject to the same friction margin and torque
     # limit (tau and lambda are affine in r; a 4-variable QP solved by a small active set).
-    # "beta_qp": beta, and the "qp" from the beta = 0 command when that is itself infeasible:
-    # the swing gives way first, then, only if the posture rows alone would pull on the ground,
-    # leave its cone or pass the torque limit, every row (weighted). With "beta" such a command
-    # goes out as it is (after a forward push the predicted stance-foot Fz went to -195 N and
-    # the foot slid 15 mm); the QP runs on those ticks only (docs/results.md).
+    # "beta_qp": beta, then the "qp" from the scaled command whenever that is still infeasible
+    # (rows the swing scale cannot fix: the posture rows alone would pull on the ground, leave
+    # the cone or pass the torque limit): the swing gives way first, then every row (weighted),
+    # so every command sent is feasible whenever a feasible one exists. With "beta" such a
+    # command goes out as it is (after a forward push the predicted stance-foot Fz went to
+    # -195 N and the foot slid 15 mm); the QP runs on those ticks only (with transfer_qp's,
+    # 136 of the 8001 ticks of the paper's push case, 48 before; docs/history.md). Until 2026-12-24 the QP ran only at beta = 0, and
+    # whether a tick got there could hang on the sign of rounding noise in a swing row of ~0
+    # (docs/history.md).
     feasibility: str = completion("beta_qp", paper="beta")
     # During the weight-transfer time, once the trailing foot has left the ground (its normal
     # force < 1 N) and the command is infeasible, use the nearest feasible whole task

@@ -218,3 +218,48 @@ class PinnedStanceDynamics:
         """
         vdot = t.T @ qdd_e + t.Tdv
         return t.M_full[0:2] @ vdot + t.Cv_full[0:2] - t.tau_g_full[0:2]
+
+
+def check_closed_form(plant: MultibodyPlant, rtol: float = 1e-9) -> None:
+    """Check that the closed form of :mod:`lipwalk_drake.planar` (Table 1 written out, what the
+    completed controller, the planner and the swing source compute with) describes ``plant``.
+
+    Compares, for either stance at the Table 2 posture with non-zero rates, the inertia, C qdot
+    + G, the task Jacobian, the COM and the angular momentum with Drake's, relative to each
+    quantity's size.
+
+    Raises:
+        ValueError: naming the quantity and the difference, when ``plant`` is not the Table 1
+            biped (e.g. an edited ``models/biped.urdf``).
+    """
+    from lipwalk_drake import planar  # the closed form (no Drake inside)
+
+    dyn = PinnedStanceDynamics(plant)
+    q = model.table2_positions()
+    v = np.array([0.3, -0.1, 0.2, -1.1, 1.7, 0.9, -0.6])
+    for stance in (model.RIGHT, model.LEFT):
+        t = dyn.compute(q, v, stance)
+        p = planar.pinned_terms(q.tolist(), v.tolist(), stance)
+        ctx = dyn.context
+        plant.SetVelocities(ctx, v)  # the floating state itself, for the momentum
+        h = plant.CalcSpatialMomentumInWorldAboutPoint(ctx, np.zeros(3)).rotational()[1]
+        c = plant.CalcCenterOfMassPositionInWorld(ctx)
+        cm = planar.com_momentum(q.tolist(), v.tolist(), 0.0, 0.0)
+        pairs = {
+            "inertia M": (t.M, p.M),
+            "C qdot + G": (t.Cv + t.G, p.h),
+            "task Jacobian": (t.J, p.J),
+            "COM": (c[0::2], cm[:2]),
+            "angular momentum": ([h], [cm[4]]),
+        }
+        for name, (ref, closed) in pairs.items():
+            ref, closed = np.asarray(ref, float), np.asarray(closed, float)
+            err = float(np.max(np.abs(ref - closed)))
+            if err > rtol * (1.0 + float(np.max(np.abs(ref)))):
+                raise ValueError(
+                    f"the plant is not the Table 1 biped that lipwalk_drake.planar writes out: "
+                    f"{name} differs from Drake's by {err:.3g} (stance {stance}); the completed "
+                    f"controller, the planner and the swing source compute with the closed "
+                    f"form, so a changed {model.MODEL_URL} needs lipwalk_drake/planar.py changed "
+                    "with it"
+                )

@@ -5,7 +5,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.solvers import MathematicalProgram, Solve
 
-from lipwalk_drake.systems.controller import _nearest_feasible
+from lipwalk_drake.control.small_linalg import nearest_feasible
 
 
 def _reference(A: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray | None:
@@ -30,7 +30,7 @@ def test_nearest_feasible_matches_a_general_qp_solver():
         if ref is None:
             continue
         solved += 1
-        ours = _nearest_feasible(A, b, w)
+        ours = nearest_feasible(A, b, w)
         if ours is None:
             continue
         answered += 1
@@ -43,11 +43,11 @@ def test_nearest_feasible_matches_a_general_qp_solver():
 def test_nearest_feasible_keeps_a_feasible_command():
     A = np.array([[1.0, 0.0, 0.0, 0.0], [0.0, -1.0, 0.0, 0.0]])
     b = np.array([1.0, 2.0])  # d = 0 satisfies both
-    np.testing.assert_array_equal(_nearest_feasible(A, b, np.ones(4)), np.zeros(4))
+    np.testing.assert_array_equal(nearest_feasible(A, b, np.ones(4)), np.zeros(4))
 
 
 def test_nearest_feasible_single_constraint_closed_form():
     """One violated row a.d <= c (c < 0): d = c W^-1 a / (a^T W^-1 a)."""
     a, c, w = np.array([1.0, 2.0, -1.0, 0.5]), -3.0, np.array([1.0, 4.0, 2.0, 10.0])
-    d = _nearest_feasible(a[None, :], np.array([c]), w)
+    d = nearest_feasible(a[None, :], np.array([c]), w)
     np.testing.assert_allclose(d, c * (a / w) / (a @ (a / w)), rtol=1e-12)

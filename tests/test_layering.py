@@ -35,6 +35,7 @@ FLOORS: dict[str, int] = {
     "lipwalk_drake.control_config": 1,
     "lipwalk_drake.scenario": 1,
     "lipwalk_drake.dynamics": 1,
+    "lipwalk_drake.planar": 1,  # the same pinned terms in closed form (Python floats)
     "lipwalk_drake.control.*": 1,  # the controller's math, one concept per module (DESIGN.md)
     # floor 2: LeafSystems
     "lipwalk_drake.systems.*": 2,
@@ -152,14 +153,14 @@ def test_the_layout_table_names_every_module():
     text = (ROOT.parent / "docs" / "model.md").read_text()
     table = text[text.index("## Layout") :]
     missing = []
-    for mod in package_modules():
+    for mod, path in package_modules().items():
         parts = mod.split(".")[1:]
         if not parts or parts[0] == "systems":
             continue  # the package's __init__; systems/ is one row
         if parts[:2] == ["analysis", "sweep"]:
             name = "analysis/sweep/"
-        elif parts == ["analysis"]:
-            continue
+        elif path.name == "__init__.py":
+            continue  # a sub-package's __init__: its modules have rows
         else:
             name = "/".join(parts) + ".py"
         if f"`{name}`" not in table and f"`{name.rsplit('/', 1)[-1]}`" not in table:

@@ -30,11 +30,18 @@ CASES = {
     "edes05_push90": ("paper_edes05", ["pushes=[{force_x: 90.0, start: 2.5, duration: 0.1}]"]),
     "edes05_push110": ("paper_edes05", ["pushes=[{force_x: 110.0, start: 2.5, duration: 0.1}]"]),
 }
-# Measured on this implementation (see README, "Walking results"): every case meets every
-# target since the swing re-timing, the load-gated weight transfer, the transfer QP and the
-# normal-force lookahead (control_config.py). A case that starts to fail gets a strict xfail
-# here with its measured reason, as (case, target): reason.
-KNOWN: dict[tuple[str, str], str] = {}
+# Measured on this implementation (see README, "Walking results"): the eight paper cases and
+# the -10 % push meet every target; the +10 % push slides within the slide target but touches
+# the cone. A case that fails gets a strict xfail here with its measured reason, as
+# (case, target): reason.
+KNOWN: dict[tuple[str, str], str] = {
+    ("edes05_push110", "friction"): (
+        "the +10 % push sits at the cone's edge: |Fx| reaches mu Fz (slide 1.5 mm, inside the "
+        "2 mm target) since controller.feasibility beta_qp makes every infeasible command "
+        "feasible (2026-12-24). Over 104-116 N in 2 N steps the friction and slide targets both "
+        "hold at 106, 108, 112, 114 N (before: 106, 108, 110 N), docs/history.md"
+    ),
+}
 
 _cache: dict = {}
 

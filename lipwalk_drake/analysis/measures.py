@@ -30,6 +30,7 @@ if TYPE_CHECKING:  # pragma: no cover
 __all__ = [
     "ENERGY_TOL",
     "FZ_LOADED",
+    "ROUNDING",
     "SLIP_MAX",
     "TOUCHDOWN_WINDOW",
     "LipGeometry",
@@ -59,6 +60,11 @@ SLIP_MAX = 0.002
 #: of issue 3; the suite applies it to :func:`lipwalk_drake.metrics.judge_walk`'s
 #: energy_error, and the push basin's terminal set to the planner's target).
 ENERGY_TOL = 0.15
+#: Relative rounding allowance [-] of the friction and torque targets: |Fx| / (mu Fz) <= 1 and
+#: |tau| / limit <= 1 up to 1e-9. A contact sliding on its cone and a saturated torque sit at
+#: exactly 1 in exact arithmetic, and their ratios, formed in floating point, can come out a
+#: few ULP over (1 + 2.2e-16 measured); the sliding itself is judged by SLIP_MAX.
+ROUNDING = 1e-9
 
 
 class LipGeometry(NamedTuple):
@@ -307,8 +313,8 @@ def stance_flags(
     """Per complete stance that begins at or after ``t_from`` [s]: whether it is inside every
     target. The stance's mean energy (:func:`step_energies`) is within ``tol`` [J/kg] of
     ``target``, its sliding is below :data:`SLIP_MAX`, and its peak |Fx|/Fz on the loaded
-    stance foot outside the touchdown windows is at most ``mu`` (:func:`measure`'s quantities,
-    stance by stance)."""
+    stance foot outside the touchdown windows is at most ``mu`` (up to :data:`ROUNDING`;
+    :func:`measure`'s quantities, stance by stance)."""
     t = arrays["t"]
     segs = metrics.step_segments(arrays["stance"])[:-1]
     if not segs:
@@ -325,6 +331,6 @@ def stance_flags(
             continue
         e_ok = bool(np.isfinite(e) and abs(e - target) <= tol)
         slip_ok = not (sl >= SLIP_MAX)
-        fric_ok = not (nanmax(ratio[a:b]) > mu)
+        fric_ok = not (nanmax(ratio[a:b]) > mu * (1.0 + ROUNDING))
         flags.append(e_ok and slip_ok and fric_ok)
     return flags

@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from lipwalk_drake import lip, metrics, model
-from lipwalk_drake.analysis.measures import ENERGY_TOL, SLIP_MAX
+from lipwalk_drake.analysis.measures import ENERGY_TOL, ROUNDING, SLIP_MAX
 from lipwalk_drake.progress import Progress
 
 __all__ = [
@@ -190,9 +190,9 @@ def judge_case(scenario, r) -> dict:
     # Recoverable by the LIP bound? The state just before the push, the push's velocity change.
     out.update(_bound(scenario, a))
     ok_energy = math.isfinite(out["energy_error"]) and abs(out["energy_error"]) <= ENERGY_TOL
-    ok_fric = not (out["friction_use"] > 1.0)
+    ok_fric = out["friction_use"] <= 1.0 + ROUNDING or math.isnan(out["friction_use"])
     ok_slip = not (out["max_slip"] >= SLIP_MAX)
-    ok_tau = out["torque_use"] <= 1.0 + 1e-9
+    ok_tau = out["torque_use"] <= 1.0 + ROUNDING
     out["ok_walk"] = not r.fell
     out["ok_energy"] = (not r.fell) and ok_energy
     out["ok_friction"] = ok_fric

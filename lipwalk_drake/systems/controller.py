@@ -1,8 +1,11 @@
 """TaskSpaceController: joint torques from the task targets (paper section 4, eq 36).
 
-Both modes use the pinned-stance dynamics of :mod:`lipwalk_drake.dynamics` in the paper's
-coordinates q_e and never form the inverse of an inertia matrix (only the 4x4 J J^T of the
-pseudo-inverse of eq 32 is solved).
+Both modes use the pinned-stance dynamics in the paper's coordinates q_e and never form the
+inverse of an inertia matrix (only the 4x4 J J^T of the pseudo-inverse of eq 32 is solved):
+mode "paper" through Drake (:mod:`lipwalk_drake.dynamics`), mode "completed" from the same
+terms in closed form (:mod:`lipwalk_drake.planar`, equal to Drake's to rounding, tested), in
+Python floats with the small linear algebra of :mod:`lipwalk_drake.control.small_linalg`: at
+these sizes that is a third of the cost of ~15 Drake queries and ~60 numpy calls a tick.
 
 ``mode = "paper"`` -- eq (36) as written::
 
@@ -33,7 +36,8 @@ of eq (30) is not enforced, and the task targets use the LIP's x_ddot = g x / y0
   extrapolated along its last change (a two-sample discrete state of the measured forces);
 * ``transfer_qp`` (and ``feasibility = "qp"`` / ``"beta_qp"``): the whole task acceleration r
   is replaced by the feasible one nearest to the command in a weighted norm (tau and lambda are
-  affine in r: a 4-variable QP, :func:`_nearest_feasible`); ``transfer_qp`` does so inside the
+  affine in r: a 4-variable QP, :func:`nearest_feasible`); ``"beta_qp"`` does so after the
+  beta scaling whenever the scaled command is still infeasible, ``transfer_qp`` inside the
   weight transfer once the trailing foot has left the ground;
 * the landing guard of the swing source enters J_y like the phase: y_sw - y_guard(x_sw(q));
 * torques saturate at +-torque_limit in both modes.
@@ -53,7 +57,16 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
-from lipwalk_drake import model
+from lipwalk_drake import model, planar
+from lipwalk_drake.control.small_linalg import (
+    BETA_NOISE,
+    beta_limit,
+    chol4,
+    chol_solve,
+    dot5,
+    nearest_feasible,
+    null_vector5,
+)
 from lipwalk_drake.control_config import ControllerConfig
 from lipwalk_drake.dynamics import PAPER_TO_ACTUATOR, UNACTUATED, PinnedStanceDynamics, PinnedTerms
 from lipwalk_drake.lip import LipModel
@@ -64,57 +77,7 @@ from lipwalk_drake.systems.ports import (
     TaskTargets,
 )
 
-_MINORS = np.array([[j for j in range(5) if j != i] for i in range(5)])
-_SIGNS = np.array([1.0, -1.0, 1.0, -1.0, 1.0])
 _ACTUATOR_ORDER = tuple(PAPER_TO_ACTUATOR.tolist())
-
-
-def null_vector(J: np.ndarray) -> np.ndarray:
-    """Null vector of a rank-4 (4, 5) matrix by cofactors (generalized cross product)."""
-    return _SIGNS * np.linalg.det(J.take(_MINORS, axis=1).transpose(1, 0, 2))
-
-
-def _beta_limit(g0, g1) -> float:
-    """Largest beta in [0, 1] with g0 + beta g1 <= 0 for every row that holds at beta = 0."""
-    beta = 1.0
-    for a, b in zip(g0, g1, strict=True):
-        if a + b > 0.0 and b > 0.0:
-            beta = min(beta, max(0.0, -a / b))
-    return beta
-
-
-def _nearest_feasible(A: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray | None:
-    """argmin 0.5 d^T diag(w) d subject to A d <= b (small dense problem), or None.
-
-    Primal active set on z = sqrt(w) d: add the most violated constraint, project 0 onto the
-    active constraints' affine set, drop any with a negative multiplier; at most 4 active.
-    """
-    iw = 1.0 / np.sqrt(w)
-    At = A * iw  # A W^-1/2
-    active: list[int] = []
-    z = np.zeros(A.shape[1])
-    for _ in range(12):
-        viol = At @ z - b
-        k = int(np.argmax(viol))
-        if viol[k] <= 1e-9 * (1.0 + abs(b[k])):
-            return iw * z
-        if k in active or len(active) >= A.shape[1]:
-            return None
-        active.append(k)
-        while True:
-            Aa = At[active]
-            G = Aa @ Aa.T
-            try:
-                lam = np.linalg.solve(G, b[active])
-            except np.linalg.LinAlgError:
-                return None
-            # z = Aa^T lam; KKT multipliers mu = -lam must be >= 0.
-            if np.all(lam <= 1e-12) or len(active) == 1:
-                break
-            j = int(np.argmax(lam))
-            active.pop(j)
-        z = Aa.T @ lam
-    return None
 
 
 class ControlLawValue:
@@ -250,7 +213,7 @@ class TaskSpaceController(LeafSystem):
         self, dyn: PinnedStanceDynamics, t: PinnedTerms
     ) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """COM position (x, z) [m], its q_e Jacobian (2, 5) and Jdot qdot (2,) at the state of
-        ``dyn``'s last compute (world frame)."""
+        ``dyn``'s last compute (world frame); mode "paper" only."""
         plant, ctx = self._plant, dyn.context
         kV = JacobianWrtVariable.kV
         c = plant.CalcCenterOfMassPositionInWorld(ctx)
@@ -266,55 +229,64 @@ class TaskSpaceController(LeafSystem):
         self, context: Context, dyn: PinnedStanceDynamics, terms: PinnedTerms
     ) -> tuple[list[float], tuple[float, float, float, float]]:
         """(unsaturated torques (4, paper order) [N m], diagnostics (4)) at ``context``, with
-        ``dyn`` and ``terms`` as scratch."""
-        # 4- and 5-vectors are Python lists of floats where only element-wise arithmetic is
-        # done (the same IEEE operations in the same order as on numpy arrays, with far fewer
-        # numpy calls per tick); matrix products stay numpy.
-        cfg = self._cfg
+        ``dyn`` and ``terms`` as scratch (mode "paper" only)."""
+        if self._cfg.mode == "paper":
+            return self._paper_torques(context, dyn, terms)
+        return self._completed_torques(context)
+
+    def _paper_torques(self, context: Context, dyn: PinnedStanceDynamics, terms: PinnedTerms):
+        """Mode "paper": the pinned terms through Drake (:mod:`lipwalk_drake.dynamics`)."""
         xs = self._state_in.Eval(context)
-        plan = PlanState(self._plan_in.Eval(context).tolist())  # Python floats: the same values
-        raw = self._tgt_in.Eval(context)
-        tgt = TaskTargets(raw.tolist())  # Python floats (blocks are lists)
-        tgt_np = TaskTargets(raw)  # the same as numpy (blocks are array views)
+        plan = PlanState(self._plan_in.Eval(context).tolist())
+        tgt_np = TaskTargets(self._tgt_in.Eval(context))
         q, v = xs[:7], xs[7:]
-        stance = int(plan.stance)
-        t = dyn.compute(q, v, stance, terms)
-        P, J, Jdv, qd = t.P.tolist(), t.J.copy(), t.Jdv.tolist(), t.qd
-        pd, vd, ad = tgt.P_des, tgt.Pdot_des, tgt.Pddot_des
-        foot_z = q[model.Q_Z] - P[1]
-        if self._use_com:
+        t = dyn.compute(q, v, int(plan.stance), terms)
+        P, J, Jdv, qd = t.P.copy(), t.J.copy(), t.Jdv.copy(), t.qd
+        if self._cfg.height_task == "com":
             c, Jc, bc = self._com_rows(dyn, t)
-            if cfg.height_task == "com":
-                P[1], J[1], Jdv[1] = c[1] - foot_z, Jc[1], bc[1]
-        if cfg.mode == "paper":
-            return self._paper(
-                dyn,
-                t,
-                np.array(P),
-                J,
-                np.array(Jdv),
-                qd,
-                tgt_np.P_des,
-                tgt_np.Pdot_des,
-                tgt_np.Pddot_des,
-            )
+            P[1], J[1], Jdv[1] = c[1] - (q[model.Q_Z] - P[1]), Jc[1], bc[1]
+        return self._paper(dyn, t, P, J, Jdv, qd, tgt_np.P_des, tgt_np.Pdot_des, tgt_np.Pddot_des)
+
+    def _completed_torques(
+        self, context: Context
+    ) -> tuple[list[float], tuple[float, float, float, float]]:
+        """Mode "completed": the pinned terms in closed form (:mod:`lipwalk_drake.planar`).
+
+        Every vector and matrix is a Python list of floats (rows of 5 for the 4 x 5 task
+        Jacobian and the 5 x 5 inertia): at this size scalar arithmetic costs a fraction of
+        numpy's per-call overhead. numpy is used only where the QP runs (rare ticks)."""
+        cfg = self._cfg
+        xs = self._state_in.Eval(context).tolist()
+        plan = PlanState(self._plan_in.Eval(context).tolist())  # Python floats: the same values
+        tgt = TaskTargets(self._tgt_in.Eval(context).tolist())  # Python floats (blocks are lists)
+        stance = int(plan.stance)
+        t = planar.pinned_terms(xs[:7], xs[7:], stance)
+        P, Jt, Jdv, qd = list(t.P), t.J, list(t.Jdv), t.qd
+        J = [list(r) for r in Jt]
+        pd, vd, ad = tgt.P_des, tgt.Pdot_des, tgt.Pddot_des
+        if cfg.height_task == "com":
+            P[1], J[1], Jdv[1] = t.com[1], list(t.com_J[1]), t.com_dv[1]
         kp, kd = self._kp_l, self._kd_l
         e = [a - b for a, b in zip(P, pd)]
         if cfg.phase_in_jacobian:
             if self._lip_point == "com":
-                Jx, Jdvx = Jc[0], bc[0]
+                Jx, Jdvx = t.com_J[0], t.com_dv[0]
             else:
-                Jx, Jdvx = t.T[model.Q_X], t.Tdv[model.Q_X]
+                Jx, Jdvx = t.hip_x, t.hip_x_dv
             d1, d2 = tgt.dP_dx, tgt.d2P_dx2
-            xd = Jx @ qd
-            J = J - tgt_np.dP_dx[:, None] * Jx  # np.outer(d1, Jx)
+            xd = dot5(Jx, qd)
+            for i in range(4):
+                di = d1[i]
+                if di != 0.0:
+                    J[i] = [a - di * b for a, b in zip(J[i], Jx)]
             guard = tgt.landing_guard
             if guard[0] != 0.0:  # landing guard: the y_sw target depends on x_sw(q)
-                xsd = t.J[2] @ qd
-                J[3] -= guard[0] * t.J[2]
-                Jdv[3] -= guard[1] * xsd * xsd + guard[0] * t.Jdv[2]
+                xsd = dot5(Jt[2], qd)
+                g0 = guard[0]
+                J[3] = [a - g0 * b for a, b in zip(J[3], Jt[2])]
+                Jdv[3] -= guard[1] * xsd * xsd + g0 * t.Jdv[2]
             # pd already is P_des(x); the slope terms replace vd, ad.
-            ed = (J @ qd).tolist()
+            ed = [dot5(r, qd) for r in J]
             xx = xd * xd
             cmd = [
                 -kp[i] * e[i] - kd[i] * ed[i] - (Jdv[i] - d2[i] * xx - d1[i] * Jdvx)
@@ -327,7 +299,7 @@ class TaskSpaceController(LeafSystem):
                 for i in (2, 3):
                     cmd[i] += at[i - 2] + kd[i] * vt[i - 2]
         else:
-            ed = (J @ qd).tolist()
+            ed = [dot5(r, qd) for r in J]
             cmd = [ad[i] - kp[i] * e[i] - kd[i] * (ed[i] - vd[i]) - Jdv[i] for i in range(4)]
         # Split the command into the swing row(s) (b), scaled by beta, and the rest (a).
         ra = list(cmd)
@@ -347,61 +319,81 @@ class TaskSpaceController(LeafSystem):
             if prev == prev:  # not NaN (the first tick)
                 ahead = cfg.normal_force_lookahead / self._dt
                 fz_meas = min(fz_meas, fz_meas + (fz_meas - prev) * ahead)
-        sh = None  # the terms of J shared by every family of this J (_shared)
+        sh = self._shared(t, J)
         if in_transfer and cfg.transfer_qp and forces is not None and forces[3 - 2 * stance] < 1.0:
-            sh = self._shared(t, J)
-            ta, _, la, _ = self._family(t, J, sh, cmd, np.zeros(4))
+            ta, _, la, _ = self._family(t, J, sh, cmd, [0.0] * 4)
             if self._infeasible(ta, la, fz_meas):
-                tau, diag = self._qp(t, J, sh, cmd, fz_meas, False)
+                tau, diag = self._qp(t, J, cmd, fz_meas, False)
                 return tau, (-1.0, *diag[1:])
-        if sh is None:
-            sh = self._shared(t, J)
         if cfg.feasibility == "qp":
-            return self._qp(t, J, sh, cmd, fz_meas, in_transfer)
+            return self._qp(t, J, cmd, fz_meas, in_transfer)
         ta, tb, la, lb = self._family(t, J, sh, ra, rb)
         beta = 1.0 if in_transfer else self._beta(ta, tb, la, lb, fz_meas)
+        Jf, raf, rbf = J, ra, rb  # the family the torques below are of
         if beta < 1.0 and cfg.coast_swing and cfg.phase_in_jacobian:
             # The phase-coupled swing row keeps the foot locked to the LIP point's progress even
             # at beta = 0. Coasting instead scales the foot's own horizontal acceleration,
             # x_sw_ddot = beta (Pdd_des,x - kp e - kd edot) with Pdd_des,x from x_ddot = g x/z0.
-            J2 = J.copy()
-            J2[2] = t.J[2]
+            J2 = list(J)
+            J2[2] = Jt[2]
             ra2 = list(ra)
             ra2[2] = -t.Jdv[2]
             rb2 = [0.0] * 4
             rb2[2] = (
-                tgt_np.Pddot_des_x_swing
+                tgt.Pddot_des_x_swing
                 - kp[2] * e[2]
-                - kd[2] * (t.J[2] @ qd - tgt_np.Pdot_des_x_swing)
+                - kd[2] * (dot5(Jt[2], qd) - tgt.Pdot_des_x_swing)
             )
             f2 = self._family(t, J2, self._shared(t, J2), ra2, rb2)
-            b2 = self._beta(*f2, fz_meas)
+            beta = self._beta(*f2, fz_meas)
             ta, tb, la, lb = f2
-            beta = b2
-        if cfg.feasibility == "beta_qp" and not in_transfer and beta <= 0.0:
-            # beta = 0 may itself be infeasible (the unscaled rows alone): then the nearest
-            # feasible whole task acceleration to the beta = 0 command, ra.
-            if self._infeasible(ta, la, fz_meas):
-                tau, diag = self._qp(t, J, sh, ra, fz_meas, False)
-                return tau, (-1.0, *diag[1:])
-        tau = [a + beta * b for a, b in zip(ta.tolist(), tb.tolist())]
-        lam = [a + beta * b for a, b in zip(la.tolist(), lb.tolist())]
+            Jf, raf, rbf = J2, ra2, rb2
+        tau = [a + beta * b for a, b in zip(ta, tb)]
+        lam = [a + beta * b for a, b in zip(la, lb)]
+        if cfg.feasibility == "beta_qp" and not in_transfer and self._infeasible(tau, lam, fz_meas):
+            # The scaled command can still be infeasible: rows the swing scale cannot fix (the
+            # posture rows alone pull on the ground, leave the cone or pass the torque limit).
+            # Then the nearest feasible whole task acceleration to it, ra + beta rb, so every
+            # command sent is feasible whenever one is.
+            r = [a + beta * b for a, b in zip(raf, rbf)]
+            tau, diag = self._qp(t, Jf, r, fz_meas, False)
+            return tau, (-1.0, *diag[1:])
         return tau[:4], (beta, lam[0], lam[1], tau[UNACTUATED])
 
     def _infeasible(self, ta, la, fz_meas: float) -> bool:
+        """Whether torques ``ta`` (5, paper order) or ground force ``la`` (2) break a limit."""
         cfg = self._cfg
-        if cfg.torque_scaling and max(map(abs, ta[:4].tolist())) > self._lim:
+        if cfg.torque_scaling and max(abs(ta[0]), abs(ta[1]), abs(ta[2]), abs(ta[3])) > self._lim:
             return True
         if self._mu_limit is not None:
             fz = min(la[1], fz_meas)
             return abs(la[0]) > self._mu_limit * fz
         return False
 
-    def _qp(self, t: PinnedTerms, J, sh, cmd, fz_meas: float, in_transfer: bool) -> tuple:
+    def _qp(self, t: planar.PlanarTerms, J, cmd, fz_meas: float, in_transfer: bool) -> tuple:
         """(torques (4, paper order) [N m], diagnostics (4)) of the feasible task acceleration
-        nearest to ``cmd`` (feasibility = "qp"); diagnostics[0] is 0 if the QP changed it."""
+        nearest to ``cmd`` (feasibility = "qp"); diagnostics[0] is 0 if the QP changed it.
+
+        In numpy (the rare ticks the QP runs on): tau and lambda are affine in the task
+        acceleration r, ``tau = tc + tB d``, ``lambda = lc + lB d`` for r = cmd + d."""
         cfg = self._cfg
-        tc, tB, lc, lB = self._family(t, J, sh, cmd, np.eye(4))
+        Jn = np.array(J)
+        M = np.array(t.M)
+        h = np.array(t.h)
+        LF = np.array(t.LF)
+        A = Jn @ Jn.T
+        R = np.linalg.solve(A, np.column_stack((cmd, np.eye(4))))
+        Q = Jn.T @ R  # (5, 5): qdd of cmd, then of each unit direction
+        if cfg.null_space:
+            n = np.array(null_vector5(J))
+            M5 = M[UNACTUATED]
+            corr = (M5 @ Q) / (M5 @ n)
+            corr[0] += h[UNACTUATED] / (M5 @ n)
+            Q = Q - np.multiply.outer(n, corr)
+        TQ = M @ Q
+        LQ = LF @ Q
+        tc, tB = TQ[:, 0] + h, TQ[:, 1:]
+        lc, lB = LQ[:, 0] + np.array(t.lf0), LQ[:, 1:]
         flag = 1.0
         if not in_transfer:
             rows, rhs = [], []
@@ -418,77 +410,87 @@ class TaskSpaceController(LeafSystem):
                 for i in range(4):
                     rows += [tB[i], -tB[i]]
                     rhs += [lim - tc[i], lim + tc[i]]
-            A, b = np.array(rows), np.array(rhs)
-            if A.size and np.any(b < 0.0):
+            Ac, b = np.array(rows), np.array(rhs)
+            if Ac.size and np.any(b < 0.0):
                 w = np.array(cfg.qp_weights)
-                d = _nearest_feasible(A, b, w)
+                d = nearest_feasible(Ac, b, w)
                 if d is None and n_fric:  # friction alone
-                    d = _nearest_feasible(A[:n_fric], b[:n_fric], w)
+                    d = nearest_feasible(Ac[:n_fric], b[:n_fric], w)
                 if d is not None:
                     tc = tc + tB @ d
                     lc = lc + lB @ d
                     flag = 0.0
+        tc, lc = tc.tolist(), lc.tolist()
         return tc[:4], (flag, lc[0], lc[1], tc[UNACTUATED])
 
-    def _shared(self, t: PinnedTerms, J: np.ndarray) -> tuple:
-        """What every :meth:`_family` of task Jacobian ``J`` shares: (J J^T, the null vector n of
-        J (None without ``null_space``), M_5 (row 5 of M), M_5 n, h = C qdot + G)."""
-        M5 = t.M[UNACTUATED]
-        n = null_vector(J) if self._cfg.null_space else None
-        return J @ J.T, n, M5, (M5 @ n if n is not None else None), t.Cv + t.G
+    def _shared(self, t: planar.PlanarTerms, J: list) -> tuple:
+        """What every :meth:`_family` of task Jacobian ``J`` (4 rows of 5) shares: (the Cholesky
+        factor of J J^T, the null vector n of J (None without ``null_space``), M_5 (row 5 of
+        M), M_5 n)."""
+        chol = chol4(J)
+        if self._cfg.null_space:
+            n = null_vector5(J)
+            M5 = t.M[UNACTUATED]
+            return chol, n, M5, dot5(M5, n)
+        return chol, None, None, None
 
-    def _family(self, t: PinnedTerms, J: np.ndarray, sh: tuple, ra, rb):
-        """Torques and ground force affine in beta: (tau_a, tau_b, lambda_a, lambda_b).
+    def _family(self, t: planar.PlanarTerms, J: list, sh: tuple, ra, rb):
+        """Torques and ground force affine in beta: (tau_a, tau_b, lambda_a, lambda_b), lists.
 
         qdd = J# (ra + beta rb) (+ the null-space term that balances the unactuated row),
-        tau = M qdd + C qdot + G (paper order, 5 rows; the 5th is the residual). ``sh`` is
-        :meth:`_shared` of ``J``.
+        tau = M qdd + C qdot + G (paper order, 5 rows; the 5th is the residual), lambda = LF qdd
+        + lf0. ``sh`` is :meth:`_shared` of ``J``.
         """
-        multi = isinstance(rb, np.ndarray) and rb.ndim > 1  # rb: the QP's unit directions
-        A, n, M5, m5n, h = sh
-        sol = np.linalg.solve(A, np.column_stack((ra, rb)) if multi else np.array((ra, rb)).T)
-        qa = J.T @ sol[:, 0]
-        qb = J.T @ sol[:, 1:] if multi else J.T @ sol[:, 1]
-        M = t.M
+        chol, n, M5, m5n = sh
+        a0, a1, a2, a3 = chol_solve(chol, ra)
+        b0, b1, b2, b3 = chol_solve(chol, rb)
+        j0, j1, j2, j3 = J
+        qa = [j0[k] * a0 + j1[k] * a1 + j2[k] * a2 + j3[k] * a3 for k in range(5)]
+        qb = [j0[k] * b0 + j1[k] * b1 + j2[k] * b2 + j3[k] * b3 for k in range(5)]
+        h = t.h
         if n is not None:
-            qa = qa - ((M5 @ qa + h[UNACTUATED]) / m5n) * n
-            if multi:  # several columns (the QP's unit directions)
-                qb = qb - np.multiply.outer(n, M5 @ qb / m5n)
-            else:
-                qb = qb - ((M5 @ qb) / m5n) * n
-        ta = M @ qa + h
-        tb = M @ qb
-        la = PinnedStanceDynamics.ground_force(t, qa)
-        lb = t.M_full[0:2] @ (t.T @ qb)
+            ca = (dot5(M5, qa) + h[UNACTUATED]) / m5n
+            cb = dot5(M5, qb) / m5n
+            qa = [a - ca * b for a, b in zip(qa, n)]
+            qb = [a - cb * b for a, b in zip(qb, n)]
+        # M qdd + h and LF qdd + lf0 with the dot products written out (dot5's order).
+        p0, p1, p2, p3, p4 = qa
+        r0, r1, r2, r3, r4 = qb
+        M = t.M
+        ta = [m[0] * p0 + m[1] * p1 + m[2] * p2 + m[3] * p3 + m[4] * p4 + hh for m, hh in zip(M, h)]
+        tb = [m[0] * r0 + m[1] * r1 + m[2] * r2 + m[3] * r3 + m[4] * r4 for m in M]
+        LFx, LFz = t.LF
+        la = [dot5(LFx, qa) + t.lf0[0], dot5(LFz, qa) + t.lf0[1]]
+        lb = [dot5(LFx, qb), dot5(LFz, qb)]
         return ta, tb, la, lb
 
     def _beta(self, ta, tb, la, lb, fz_meas: float) -> float:
         """Largest beta in [0, 1] within the torque limit and the friction margin."""
         cfg = self._cfg
         beta = 1.0
-        # Scalar rows as Python floats (the same IEEE operations as on the arrays, faster).
         if cfg.torque_scaling:
-            lim = self._lim
-            ta4, tb4 = ta[:4].tolist(), tb[:4].tolist()
-            beta = min(
-                beta,
-                _beta_limit(
-                    [a - lim for a in ta4] + [-a - lim for a in ta4],
-                    tb4 + [-b for b in tb4],
-                ),
-            )
+            # The rows tau_i - lim <= 0 and -tau_i - lim <= 0 of beta_limit, written out.
+            lim, noise = self._lim, BETA_NOISE
+            for i in range(4):
+                t_a, t_b = ta[i], tb[i]
+                a = t_a - lim
+                if t_b > noise * abs(a) and a + t_b > 0.0:
+                    beta = min(beta, max(0.0, -a / t_b))
+                a, b = -t_a - lim, -t_b
+                if b > noise * abs(a) and a + b > 0.0:
+                    beta = min(beta, max(0.0, -a / b))
         if self._mu_limit is not None:
             mu = self._mu_limit
             # The rigid pinned model cannot foresee the contact's own vertical oscillation
             # after touchdown, so the measured normal force also bounds the cone.
-            la0, la1 = la[0:2].tolist()
-            lb0, lb1 = lb[0:2].tolist()
+            la0, la1 = la[0], la[1]
+            lb0, lb1 = lb[0], lb[1]
             fz_a, fz_b = la1, lb1
             if fz_meas < la1:
                 fz_a, fz_b = fz_meas, 0.0
             beta = min(
                 beta,
-                _beta_limit(
+                beta_limit(
                     (la0 - mu * fz_a, -la0 - mu * fz_a),
                     (lb0 - mu * fz_b, -lb0 - mu * fz_b),
                 ),

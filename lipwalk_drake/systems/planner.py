@@ -22,11 +22,9 @@ re-timed phase.
 
 As a Drake system: the state is the one discrete vector, changed only by the periodic update
 event; the outputs are functions of it and the inputs. With the COM as LIP point the update and
-``orbit_energy`` compute the plant's COM and angular momentum in a scratch plant context held
-by the cache entry ``lip_scratch`` (Drake's idiom for per-context temporary storage, as
-LeafSystem's own ``scratch`` entry: prerequisite nothing_ticket, no calculation; each user sets
-it to the ``plant_state`` input before reading it), so nothing in the system object changes
-after __init__.
+``orbit_energy`` take the COM and the angular momentum from the closed form
+:func:`lipwalk_drake.planar.com_momentum` (Python floats, no plant context); nothing in the
+system object changes after __init__.
 
 Settings: the scenario's :class:`~lipwalk_drake.control_config.PlannerConfig` and
 :class:`~lipwalk_drake.control_config.SwingConfig` as the planner honours them (the weight
@@ -40,62 +38,45 @@ from __future__ import annotations
 import math
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import (
     BasicVector,
     Context,
     DiscreteValues,
     LeafSystem,
-    ValueProducer,
 )
 
-from lipwalk_drake import lip, model
+from lipwalk_drake import lip, model, planar
 from lipwalk_drake.control_config import PlannerConfig, SwingConfig
 from lipwalk_drake.lip import LipModel, plan_step
 from lipwalk_drake.systems.ports import PLAN_STATE_SIZE, PlanState
 
 
 class LipState:
-    """The LIP point state of the planner (hip or whole-body COM), read from a plant context.
+    """The LIP point state of the planner (hip or whole-body COM) from a plant state.
 
-    Holds only constants (the plant, the LIP model, the total mass); the plant context at the
-    state is the caller's (the planner's ``lip_scratch`` cache entry).
+    Holds only constants (the LIP model and the total mass of ``plant``); the COM and its
+    angular momentum come from the closed form :func:`lipwalk_drake.planar.com_momentum`.
     """
 
     def __init__(self, plant: MultibodyPlant, lip_model: LipModel) -> None:
-        self._plant = plant
         self._lip = lip_model
         self._mass = plant.CalcTotalMass(plant.CreateDefaultContext())
 
-    def set_state(self, plant_context: Context, q: np.ndarray, v: np.ndarray) -> None:
-        """Put ``plant_context`` at plant positions ``q`` (7) and velocities ``v`` (7)."""
-        self._plant.SetPositions(plant_context, q)
-        self._plant.SetVelocities(plant_context, v)
-
-    def __call__(
-        self,
-        plant_context: Context | None,
-        q: np.ndarray,
-        v: np.ndarray,
-        foot_x: float,
-        foot_z: float,
-    ) -> tuple[float, float]:
+    def __call__(self, q, v, foot_x: float, foot_z: float) -> tuple[float, float]:
         """(x, xdot) of the LIP point in S [m, m/s] about the foot point (foot_x, foot_z) [m,
-        world], the plant at positions ``q`` and velocities ``v``: with the COM, x from its
-        position and xdot = L_y / (m z0), L_y the angular momentum about the foot point, both
-        from ``plant_context`` (at q, v; unused with the hip, may then be None)."""
-        if self._lip.point == "hip":
-            return q[model.Q_X] - foot_x, v[model.Q_X]
-        plant = self._plant
-        com = plant.CalcCenterOfMassPositionInWorld(plant_context)
-        p = np.array([foot_x, 0.0, foot_z])
-        h = plant.CalcSpatialMomentumInWorldAboutPoint(plant_context, p).rotational()[1]
-        return com[0] - foot_x, h / (self._mass * self._lip.z0)
+        world], the plant at positions ``q`` (7) and velocities ``v`` (7), Python floats or
+        indexable: with the COM, x from its position and xdot = L_y / (m z0), L_y the angular
+        momentum about the foot point."""
+        return self.with_com_velocity(q, v, foot_x, foot_z)[:2]
 
-    def com_velocity_x(self, plant_context: Context) -> float:
-        """Whole-body COM horizontal velocity [m/s] at ``plant_context``'s state (world)."""
-        return self._plant.CalcCenterOfMassTranslationalVelocityInWorld(plant_context)[0]
+    def with_com_velocity(self, q, v, foot_x: float, foot_z: float) -> tuple[float, float, float]:
+        """(x, xdot) as :meth:`__call__` and the whole-body COM's horizontal velocity [m/s]
+        (world; nan with the hip as LIP point), from one closed-form evaluation."""
+        if self._lip.point == "hip":
+            return q[model.Q_X] - foot_x, v[model.Q_X], math.nan
+        cx, _, cvx, _, ly = planar.com_momentum(q, v, foot_x, foot_z)
+        return cx - foot_x, ly / (self._mass * self._lip.z0), cvx
 
 
 def _swing_foot_S(s: PlanState, q: np.ndarray, v: np.ndarray) -> tuple[float, float, float, float]:
@@ -190,19 +171,8 @@ class LipFootPlacementPlanner(LeafSystem):
         self._sw = swing
         self._model = lip_model
         self._trigger_min = trigger_min(planner)
-        self._plant = plant
         self._lip = LipState(plant, lip_model)
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
-        # Per-context scratch: a plant context for the COM and its momentum (see the module's
-        # docstring); never Eval'ed, so Drake never marks it up to date.
-        self._scratch = self.DeclareCacheEntry(
-            "lip_scratch",
-            ValueProducer(
-                allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
-                calc=lambda context, value: None,
-            ),
-            prerequisites_of_calc={self.nothing_ticket()},
-        )
         self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
         self._edes_in = self.DeclareVectorInputPort("desired_orbit_energy", 1)
         self._dt = time_step
@@ -259,40 +229,21 @@ class LipFootPlacementPlanner(LeafSystem):
         out.SetAtIndex(0, s.L_prev)
         out.SetAtIndex(1, s.L_des)
 
-    def _lip_context(self, context: Context, q: np.ndarray, v: np.ndarray) -> Context | None:
-        """``context``'s scratch plant context, set to positions ``q`` and velocities ``v`` (the
-        plant_state input); None with the hip as LIP point (no plant context needed)."""
-        if self._model.point == "hip":
-            return None
-        ctx = self._scratch.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
-        self._lip.set_state(ctx, q, v)
-        return ctx
-
-    def energy(
-        self, q: np.ndarray, v: np.ndarray, s: np.ndarray, plant_context: Context | None = None
-    ) -> float:
+    def energy(self, q, v, s) -> float:
         """Orbit energy (eq 3) of the LIP point about planner state ``s``'s stance foot at
-        plant positions ``q`` and velocities ``v`` [J/kg] (the ``orbit_energy`` output).
-
-        ``plant_context``: a plant context already at q, v; None: a new one is set up.
-        """
-        if plant_context is None and self._model.point != "hip":
-            plant_context = self._plant.CreateDefaultContext()
-            self._lip.set_state(plant_context, q, v)
+        plant positions ``q`` (7) and velocities ``v`` (7) [J/kg] (the ``orbit_energy``
+        output)."""
         p = PlanState(s)
-        x, xd = self._lip(plant_context, q, v, p.foot_x_W, p.foot_z_W)
+        x, xd = self._lip(q, v, p.foot_x_W, p.foot_z_W)
         return lip.orbit_energy(x, xd, self._model.z0, self._model.g)
 
     def energy_series(self, x: np.ndarray, s: np.ndarray) -> np.ndarray:
         """:meth:`energy` of each row of logged plant states ``x`` (N, 14) and planner states
         ``s`` (N, PLAN_STATE_SIZE): the same computation as the output port, after the
         simulation."""
-        ctx = self._plant.CreateDefaultContext()
         out = np.empty(len(x))
-        for k, (xi, si) in enumerate(zip(x, s)):
-            q, v = xi[:7], xi[7:]
-            self._lip.set_state(ctx, q, v)
-            out[k] = self.energy(q, v, si, ctx)
+        for k, (xi, si) in enumerate(zip(x.tolist(), s.tolist())):
+            out[k] = self.energy(xi[:7], xi[7:], si)
         return out
 
     def _calc_hip_energy(self, context: Context, out: BasicVector) -> None:
@@ -303,10 +254,9 @@ class LipFootPlacementPlanner(LeafSystem):
         out.SetAtIndex(0, lip.orbit_energy(x, xs[model.NQ + model.Q_X], y0, self._model.g))
 
     def _calc_energy(self, context: Context, out: BasicVector) -> None:
-        xs = self._state_in.Eval(context)
-        s = context.get_discrete_state(0).value()
-        q, v = xs[:7], xs[7:]
-        out.SetAtIndex(0, self.energy(q, v, s, self._lip_context(context, q, v)))
+        xs = self._state_in.Eval(context).tolist()
+        s = context.get_discrete_state(0).value().tolist()
+        out.SetAtIndex(0, self.energy(xs[:7], xs[7:], s))
 
     def _update(self, context: Context, discrete: DiscreteValues) -> None:
         p, sw, m = self._cfg, self._sw, self._model
@@ -315,9 +265,9 @@ class LipFootPlacementPlanner(LeafSystem):
         s = PlanState(state)  # named view: writes go to ``state``
         xs = self._state_in.Eval(context)
         q, v = xs[:7], xs[7:]
+        ql, vl = xs[:7].tolist(), xs[7:].tolist()  # floats for the closed-form LIP point
         stance = int(s.stance)
-        ctx = self._lip_context(context, q, v)
-        x, xd = self._lip(ctx, q, v, s.foot_x_W, s.foot_z_W)
+        x, xd, com_vx = self._lip.with_com_velocity(ql, vl, s.foot_x_W, s.foot_z_W)
         X_step = s.X_step
         x_acc = x
         if sw.retime:  # the swing's own progress decides when a touchdown counts
@@ -342,7 +292,7 @@ class LipFootPlacementPlanner(LeafSystem):
             new = 1 - stance
             s.stance = new
             s.foot_x_W, s.foot_z_W = feet[new]
-            x, xd = self._lip(ctx, q, v, feet[new, 0], feet[new, 1])
+            x, xd = self._lip(ql, vl, feet[new, 0], feet[new, 1])
             s.x_start_S = x
             s.transfer_hold = 1.0 if sw.transfer_min_force is not None else 0.0
             s.L_prev = -x if p.measured_prev_step else s.L_des
@@ -396,7 +346,7 @@ class LipFootPlacementPlanner(LeafSystem):
             # The swing source moves the curve with the COM's own velocity, so integrate that
             # (L / (m z0) also counts the swing leg's angular momentum).
             if m.point == "com":
-                xd = self._lip.com_velocity_x(ctx)
+                xd = com_vx
             self._advance_swing_phase(s, q, x, xd, switch)
         discrete.set_value(0, np.array(state))
 

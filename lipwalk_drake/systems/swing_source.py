@@ -12,10 +12,9 @@ xdot), and their slopes scale with kappa and kappa^2.
 As a Drake system: no state; the targets are computed once per context, by the ``targets``
 output port (prerequisites: both inputs and the time; the controller's input, so the loop's
 hot path has no further cache layer), and ``task_targets`` and ``landing_guard`` read that
-port's cached value. The COM phase variable is computed in a scratch plant context of the cache
-entry ``scratch`` (Drake's idiom for per-context temporary storage: prerequisite nothing_ticket,
-no calculation; set to the plant_state input before it is read), so nothing in the system
-object changes after __init__.
+port's cached value. The COM phase variable comes from the closed form
+:func:`lipwalk_drake.planar.com_momentum` (no plant context); nothing in the system object
+changes after __init__.
 
 Settings: the scenario's :class:`~lipwalk_drake.control_config.SwingConfig` as the source
 honours it and the planner's :class:`~lipwalk_drake.lip.LipModel` (its phase variable and
@@ -25,11 +24,10 @@ xddot = g x / z0), both from :func:`lipwalk_drake.control_config.walking_config`
 from __future__ import annotations
 
 import numpy as np
-from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
-from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
+from pydrake.systems.framework import BasicVector, Context, LeafSystem
 
-from lipwalk_drake import model, swing
+from lipwalk_drake import model, planar, swing
 from lipwalk_drake.control_config import SwingConfig
 from lipwalk_drake.lip import LipModel
 from lipwalk_drake.swing import catch_swing, swing_smooth_from
@@ -87,6 +85,8 @@ class SwingTrajectorySource(LeafSystem):
             two read its cached value.
 
     Args:
+        plant: the Table 1 biped (the COM phase variable is its closed form,
+            :mod:`lipwalk_drake.planar`; the walking diagram checks the two agree).
         swing: the swing settings as the source runs them (paper values substituted).
         lip_model: the planner's LIP (its point is the phase variable).
         height_target: the vertical task's target over the stance foot [m] (the COM height
@@ -108,18 +108,8 @@ class SwingTrajectorySource(LeafSystem):
         self._lip = lip_model
         self._height = height_target
         self._catch_time = catch_time
-        self._plant = plant
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._plan_in = self.DeclareVectorInputPort("planner_state", PLAN_STATE_SIZE)
-        # Per-context scratch: a plant context for the COM phase variable; never Eval'ed.
-        self._scratch = self.DeclareCacheEntry(
-            "scratch",
-            ValueProducer(
-                allocate=lambda: AbstractValue.Make(plant.CreateDefaultContext()),
-                calc=lambda context, value: None,
-            ),
-            prerequisites_of_calc={self.nothing_ticket()},
-        )
         deps = {self._state_in.ticket(), self._plan_in.ticket(), self.time_ticket()}
         self._targets_out = self.DeclareVectorOutputPort(
             "targets", TASK_TARGETS_SIZE, self._calc_targets, prerequisites_of_calc=deps
@@ -140,35 +130,27 @@ class SwingTrajectorySource(LeafSystem):
 
     def _calc_targets(self, context: Context, out: BasicVector) -> None:
         """The ``targets`` output."""
-        scratch = None
-        if self._lip.point != "hip":  # the COM phase variable needs a plant context
-            scratch = self._scratch.get_mutable_cache_entry_value(context).GetMutableValueOrThrow()
-        out.SetFromVector(self._targets(context, scratch))
+        out.SetFromVector(self._targets(context))
 
-    def phase_state(
-        self, plant_context: Context | None, xs: np.ndarray, foot_x: float
-    ) -> tuple[float, float]:
-        """(x, xdot) of the phase variable in S [m, m/s] at plant state ``xs`` (14): hip
-        (paper) or whole-body COM position and velocity, relative to the world x ``foot_x`` [m]
-        of the stance foot point. ``plant_context`` (COM only) is scratch: set to ``xs`` here."""
+    def phase_state(self, xs, foot_x: float) -> tuple[float, float]:
+        """(x, xdot) of the phase variable in S [m, m/s] at plant state ``xs`` (14, Python
+        floats or indexable): hip (paper) or whole-body COM position and velocity
+        (:func:`lipwalk_drake.planar.com_momentum`), relative to the world x ``foot_x`` [m] of
+        the stance foot point."""
         if self._lip.point == "hip":
             return xs[model.Q_X] - foot_x, xs[model.NQ + model.Q_X]
-        plant, ctx = self._plant, plant_context
-        plant.SetPositions(ctx, xs[:7])
-        plant.SetVelocities(ctx, xs[7:])
-        c = plant.CalcCenterOfMassPositionInWorld(ctx)
-        cd = plant.CalcCenterOfMassTranslationalVelocityInWorld(ctx)
-        return c[0] - foot_x, cd[0]
+        cx, _, cvx, _, _ = planar.com_momentum(xs[:7], xs[7:], 0.0, 0.0)
+        return cx - foot_x, cvx
 
-    def _targets(self, context: Context, plant_context: Context | None) -> np.ndarray:
+    def _targets(self, context: Context) -> np.ndarray:
         """The ``targets`` (:class:`TaskTargets`: task_targets followed by landing_guard) at
-        the context's inputs and time (``plant_context``: scratch, see :meth:`phase_state`)."""
+        the context's inputs and time."""
         sw, m, height = self._sw, self._lip, self._height
         xs = self._state_in.Eval(context)
         # Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
         p = PlanState(self._plan_in.Eval(context).tolist())
         X_step, x_start = p.X_step, p.x_start_S
-        x, xd = self.phase_state(plant_context, xs, p.foot_x_W)
+        x, xd = self.phase_state(xs.tolist(), p.foot_x_W)
         xdd = m.g * x / m.z0  # LIP, eq (2)
         kap = 1.0
         if sw.retime:

@@ -13,6 +13,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 
 from lipwalk_drake import model
+from lipwalk_drake.dynamics import check_closed_form
 from lipwalk_drake.scenario import walking_config_of
 from lipwalk_drake.systems.controller import TaskSpaceController
 from lipwalk_drake.systems.planner import LipFootPlacementPlanner
@@ -39,6 +40,7 @@ def add_walking_controller(
     :func:`~lipwalk_drake.control_config.walking_config` gives them (paper values substituted
     with controller.mode = "paper"). Returns the systems by name.
     """
+    check_closed_form(plant)  # the systems compute with lipwalk_drake.planar's closed form
     cfg = walking_config_of(scenario)
     dt = plant.time_step() if plant.time_step() > 0 else scenario.plant.time_step
     q0 = initial_positions(scenario)

@@ -1,0 +1,1 @@
+"""The controller's math, one concept per module (no Drake)."""
