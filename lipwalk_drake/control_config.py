@@ -317,9 +317,9 @@ class ControllerConfig:
     # so every command sent is feasible whenever a feasible one exists. With "beta" such a
     # command goes out as it is (after a forward push the predicted stance-foot Fz went to
     # -195 N and the foot slid 15 mm); the QP runs on those ticks only (with transfer_qp's,
-    # 136 of the 8001 ticks of the paper's push case, 48 before; docs/history.md). Until 2026-12-24 the QP ran only at beta = 0, and
-    # whether a tick got there could hang on the sign of rounding noise in a swing row of ~0
-    # (docs/history.md).
+    # 136 of the 8001 ticks of the paper's push case, 48 before; docs/history.md). Until
+    # 2026-12-24 the QP ran only at beta = 0, and whether a tick got there could hang on the
+    # sign of rounding noise in a swing row of ~0 (docs/history.md).
     feasibility: str = completion("beta_qp", paper="beta")
     # During the weight-transfer time, once the trailing foot has left the ground (its normal
     # force < 1 N) and the command is infeasible, use the nearest feasible whole task
