@@ -59,7 +59,6 @@ from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValuePro
 
 from lipwalk_drake import model, planar
 from lipwalk_drake.control.small_linalg import (
-    BETA_NOISE,
     beta_limit,
     chol4,
     chol_solve,
@@ -91,21 +90,23 @@ class ControlLawValue:
             beta in [0, 1] ("beta" feasibility; 1 in the weight transfer and in mode "paper"),
             1 or 0 (the command feasible / replaced by the QP, feasibility "qp"), -1 when the
             transfer or beta = 0 QP replaced the command.
-        dyn, terms: this context's scratch for the calculation (a pinned-stance dynamics object
-            with its own plant context, and its terms): overwritten by each calculation before
-            being read, never carried from one calculation to the next.
+        dyn, terms: this context's scratch for mode "paper" (a pinned-stance dynamics object
+            with its own plant context, and its terms; None for mode "completed", which
+            computes in closed form): overwritten by each calculation before being read, never
+            carried from one calculation to the next.
     A clone of the context (``copy.deepcopy`` of this value) copies the result and gets
     scratch of its own.
     """
 
     __slots__ = ("tau", "diagnostics", "dyn", "terms", "_plant")
 
-    def __init__(self, plant: MultibodyPlant) -> None:
+    def __init__(self, plant: MultibodyPlant | None) -> None:
+        """``plant``: the plant of mode "paper"'s Drake scratch; None: no scratch."""
         self._plant = plant
         self.tau = np.zeros(model.NU)
         self.diagnostics = np.zeros(4)
-        self.dyn = PinnedStanceDynamics(plant)
-        self.terms = PinnedTerms()
+        self.dyn = PinnedStanceDynamics(plant) if plant is not None else None
+        self.terms = PinnedTerms() if plant is not None else None
 
     def __deepcopy__(self, memo: dict) -> ControlLawValue:
         new = ControlLawValue(self._plant)
@@ -163,9 +164,6 @@ class TaskSpaceController(LeafSystem):
         self._kd = np.array(cfg.kd)
         self._kp_l, self._kd_l = list(cfg.kp), list(cfg.kd)
         self._lim = cfg.torque_limit
-        self._use_com = cfg.height_task == "com" or (
-            lip_model.point == "com" and cfg.phase_in_jacobian
-        )
         self._world = plant.world_frame()
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._plan_in = self.DeclareVectorInputPort("planner_state", PLAN_STATE_SIZE)
@@ -187,10 +185,12 @@ class TaskSpaceController(LeafSystem):
             self._fxd = self.DeclareDiscreteState(BasicVector(np.full(8, np.nan)))
             self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._store_forces)
             deps.add(self.xd_ticket())
+        scratch_plant = plant if cfg.mode == "paper" else None  # Drake scratch: paper only
         self._law = self.DeclareCacheEntry(
             "control_law",
             ValueProducer(
-                allocate=lambda: AbstractValue.Make(ControlLawValue(plant)), calc=self._calc_law
+                allocate=lambda: AbstractValue.Make(ControlLawValue(scratch_plant)),
+                calc=self._calc_law,
             ),
             prerequisites_of_calc=deps,
         )
@@ -469,16 +469,15 @@ class TaskSpaceController(LeafSystem):
         cfg = self._cfg
         beta = 1.0
         if cfg.torque_scaling:
-            # The rows tau_i - lim <= 0 and -tau_i - lim <= 0 of beta_limit, written out.
-            lim, noise = self._lim, BETA_NOISE
-            for i in range(4):
-                t_a, t_b = ta[i], tb[i]
-                a = t_a - lim
-                if t_b > noise * abs(a) and a + t_b > 0.0:
-                    beta = min(beta, max(0.0, -a / t_b))
-                a, b = -t_a - lim, -t_b
-                if b > noise * abs(a) and a + b > 0.0:
-                    beta = min(beta, max(0.0, -a / b))
+            lim = self._lim
+            ta4, tb4 = ta[:4], tb[:4]
+            beta = min(
+                beta,
+                beta_limit(
+                    [a - lim for a in ta4] + [-a - lim for a in ta4],
+                    tb4 + [-b for b in tb4],
+                ),
+            )
         if self._mu_limit is not None:
             mu = self._mu_limit
             # The rigid pinned model cannot foresee the contact's own vertical oscillation
