@@ -4,11 +4,13 @@ Each system gets a context of its own whose inputs are fixed to the values they 
 of a real walk. One call = re-fixing one input (which invalidates the system's caches) and
 evaluating every output port the diagram connects (to another system or a logger) and, for
 systems with a periodic discrete update, that update.
-The cost of re-fixing alone is measured the same way and subtracted.
+The cost of re-fixing alone is measured the same way and subtracted; each figure is the median
+over 9 interleaved blocks (:func:`_median_cost`).
 """
 
 from __future__ import annotations
 
+import statistics
 import time
 
 from pydrake.common.value import AbstractValue
@@ -17,6 +19,8 @@ from pydrake.systems.framework import PortDataType
 from lipwalk_drake.diagram import build_diagram, make_simulator
 from lipwalk_drake.scenario import load_scenario
 
+#: Blocks of the median (each n // BLOCKS calls).
+BLOCKS = 9
 SYSTEMS = ("lip_planner", "swing_trajectory", "task_space_controller", "foot_contact")
 
 
@@ -42,11 +46,24 @@ def _fixed_context(system, root_context):
 def _time(fn, n: int) -> float:
     # CPU time of this thread: on a shared machine, time the process spends preempted is not
     # counted (on an idle machine it equals the wall time).
-    fn()
     t0 = time.thread_time()
     for _ in range(n):
         fn()
     return (time.thread_time() - t0) / n * 1e6
+
+
+def _median_cost(call, refix, n: int, blocks: int = BLOCKS) -> float:
+    """Median over ``blocks`` blocks of n // blocks calls of ``call`` minus the median of
+    ``refix`` the same way, the two interleaved block by block (so a slow spell of the machine
+    hits both; the median of blocks is what a tick costs, not what the spell costs)."""
+    call()
+    refix()
+    per = max(n // blocks, 1)
+    calls, refixes = [], []
+    for _ in range(blocks):
+        refixes.append(_time(refix, per))
+        calls.append(_time(call, per))
+    return statistics.median(calls) - statistics.median(refixes)
 
 
 def _connected_outputs(diagram, system) -> set[int]:
@@ -81,10 +98,10 @@ def _cost(system, root_context, n: int, connected: set[int]) -> float:
         if has_update:
             system.EvalUniquePeriodicDiscreteUpdate(ctx)
 
-    return _time(call, n) - _time(refix, n)
+    return _median_cost(call, refix, n)
 
 
-def system_costs(n: int = 2000) -> dict[str, float]:
+def system_costs(n: int = 2700) -> dict[str, float]:
     """Microseconds per call of each system in SYSTEMS (n calls each, after one warm-up)."""
     scenario = load_scenario("paper_edes05", ["output.meshcat=false"])
     built = build_diagram(scenario)

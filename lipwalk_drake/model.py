@@ -160,6 +160,18 @@ def foot_points(q: np.ndarray) -> np.ndarray:
     return np.array([[x + rdx, z + rdz], [x + ldx, z + ldz]])
 
 
+def swing_foot_x(q, stance: int) -> float:
+    """x of the swing foot point relative to the stance foot point [m] (world) from positions
+    ``q`` (7), leg ``stance`` (RIGHT / LEFT) standing: the difference of :func:`foot_points`'
+    x column, with the same arithmetic and no array."""
+    q = q.tolist() if isinstance(q, np.ndarray) else q
+    x, pitch = q[Q_X], q[Q_PITCH]
+    rdx, _ = leg_foot_offset(pitch, q[Q_RHIP], q[Q_RKNEE])
+    ldx, _ = leg_foot_offset(pitch, q[Q_LHIP], q[Q_LKNEE])
+    right, left = x + rdx, x + ldx
+    return right - left if stance == LEFT else left - right
+
+
 def com_position(q: np.ndarray) -> tuple[float, float]:
     """Whole-body centre of mass, world x and z [m] (closed-form planar kinematics)."""
     th = q[Q_PITCH]

@@ -30,6 +30,9 @@ from __future__ import annotations
 
 import math
 
+import numba
+import numpy as np
+
 from lipwalk_drake import model
 from lipwalk_drake.lip import GRAVITY
 
@@ -67,10 +70,14 @@ _WDIAG = tuple(_A[k][k] + _INERTIA[k] for k in range(5))
 _MASS = sum(_BODY_MASS)
 _MG = _MASS * GRAVITY
 #: plant velocity index of (stance hip, stance knee, swing hip, swing knee) per stance.
-_PLANT_IDX = (
-    (model.Q_RHIP, model.Q_RKNEE, model.Q_LHIP, model.Q_LKNEE),
-    (model.Q_LHIP, model.Q_LKNEE, model.Q_RHIP, model.Q_RKNEE),
+_PLANT_IDX = np.array(
+    (
+        (model.Q_RHIP, model.Q_RKNEE, model.Q_LHIP, model.Q_LKNEE),
+        (model.Q_LHIP, model.Q_LKNEE, model.Q_RHIP, model.Q_RKNEE),
+    ),
+    dtype=np.int64,
 )
+_QP, _NQ = model.Q_PITCH, model.NQ
 
 
 class PlanarTerms:
@@ -109,31 +116,37 @@ class PlanarTerms:
     )
 
 
-def _right(a, b, c, d, e) -> list:
-    """u -> q_e for the right stance (the identity)."""
-    return [a, b, c, d, e]
+@numba.njit(cache=True)
+def _order(left: bool, a, b, c, d, e):
+    """u -> q_e: the identity for the right stance; for the left stance [stance knee, stance
+    hip, swing hip, swing knee] are [left knee, left hip, right hip, right knee], q_e's first
+    four reversed."""
+    if left:
+        return (d, c, b, a, e)
+    return (a, b, c, d, e)
 
 
-def _left(a, b, c, d, e) -> list:
-    """u -> q_e for the left stance: [stance knee, stance hip, swing hip, swing knee] are
-    [left knee, left hip, right hip, right knee], q_e's first four reversed."""
-    return [d, c, b, a, e]
+@numba.njit(cache=True)
+def terms_tuple(x: np.ndarray, stance: int) -> tuple:
+    """The pinned-stance terms at plant state ``x`` = [q (7), v (7)] (float64) with leg
+    ``stance`` (0 right, 1 left) pinned at its foot point, as a tuple of tuples of floats:
+    (M (5 rows of 5), h (5), P (4), J (4 rows of 5), Jdv (4), hip_x (5), hip_x_dv, com (2),
+    com_J (2 rows of 5), com_dv (2), LF (2 rows of 5), lf0 (2), qd (5)); the meaning of each as
+    in :class:`PlanarTerms`. Only the angle rates of v are read (the pinned foot fixes the
+    base's velocity).
 
-
-def pinned_terms(q, v, stance: int) -> PlanarTerms:
-    """All pinned-stance terms at plant positions ``q`` (7) and velocities ``v`` (7), Python
-    floats or anything indexable, with leg ``stance`` (0 right, 1 left) pinned at its foot
-    point. Only the angle rates of ``v`` are read (the pinned foot fixes the base's velocity).
-
-    Written out by hand for speed: everything is formed in the chain coordinates u = [stance
-    knee, stance hip, swing hip, swing knee, theta] (u = q_e for the right stance; for the left
-    stance the first four reversed), from the 5 phi and the 8 of their differences whose A_kl
-    is not zero (A_23 = A_24 = 0: only the torso has a distance along phi_T).
+    Compiled (numba, no fast-math: IEEE arithmetic in the order written, the libm sin and cos,
+    so the values are those of the same expressions in Python floats, bit for bit). Written
+    out by hand: everything is formed in the chain coordinates u = [stance knee, stance hip,
+    swing hip, swing knee, theta] (u = q_e for the right stance; for the left stance the first
+    four reversed), from the 5 phi and the 8 of their differences whose A_kl is not zero (A_23
+    = A_24 = 0: only the torso has a distance along phi_T).
     """
-    ih, ik, jh, jk = _PLANT_IDX[stance]
-    th, dth = q[model.Q_PITCH], v[model.Q_PITCH]
-    hs, ks, hw, kw = q[ih], q[ik], q[jh], q[jk]
-    vhs, vks, vhw, vkw = v[ih], v[ik], v[jh], v[jk]
+    idx = _PLANT_IDX[stance]
+    ih, ik, jh, jk = idx[0], idx[1], idx[2], idx[3]
+    th, dth = x[_QP], x[_NQ + _QP]
+    hs, ks, hw, kw = x[ih], x[ik], x[jh], x[jk]
+    vhs, vks, vhw, vkw = x[_NQ + ih], x[_NQ + ik], x[_NQ + jh], x[_NQ + jk]
     p1 = th + hs
     p3 = th + hw
     p0 = p1 + ks
@@ -187,8 +200,8 @@ def pinned_terms(q, v, stance: int) -> PlanarTerms:
     h2 = -S02 * w0 - S12 * w1 - g * b[2] * s2
     h3 = -S03 * w0 - S13 * w1 + S34 * w4 - g * b[3] * s3
     h4 = -S04 * w0 - S14 * w1 - S34 * w3 - g * b[4] * s4
-    o = _left if stance else _right  # u -> q_e order
-    hu = o(h0, h0 + h1, h3 + h4, h4, h0 + h1 + h2 + h3 + h4)
+    lt = stance == 1  # u -> q_e order: _order(lt, ...)
+    hu = _order(lt, h0, h0 + h1, h3 + h4, h4, h0 + h1 + h2 + h3 + h4)
     L = _L
     # Task rows in u. Hip relative to the stance foot: L (sin, cos) of phi0 and phi1.
     hz0, hz1 = -L * s0, -L * s1
@@ -196,75 +209,97 @@ def pinned_terms(q, v, stance: int) -> PlanarTerms:
     # Swing foot: distances (L, L, 0, -L, -L).
     fx1, fx2 = L * c0 + L * c1, -L * c3 - L * c4
     fz1, fz2 = -L * s0 - L * s1, L * s3 + L * s4
-    fx = o(L * c0, fx1, fx2, -L * c4, fx1 + fx2)
-    fz = o(-L * s0, fz1, fz2, L * s4, fz1 + fz2)
+    fx = _order(lt, L * c0, fx1, fx2, -L * c4, fx1 + fx2)
+    fz = _order(lt, -L * s0, fz1, fz2, L * s4, fz1 + fz2)
     # COM times the mass: B_k (cos, -sin) phi_k.
     bx0, bx1, bx2, bx3, bx4 = b[0] * c0, b[1] * c1, b[2] * c2, b[3] * c3, b[4] * c4
     bz0, bz1, bz2, bz3, bz4 = -b[0] * s0, -b[1] * s1, -b[2] * s2, -b[3] * s3, -b[4] * s4
-    LFx = o(bx0, bx0 + bx1, bx3 + bx4, bx4, bx0 + bx1 + bx2 + bx3 + bx4)
-    LFz = o(bz0, bz0 + bz1, bz3 + bz4, bz4, bz0 + bz1 + bz2 + bz3 + bz4)
+    LFx = _order(lt, bx0, bx0 + bx1, bx3 + bx4, bx4, bx0 + bx1 + bx2 + bx3 + bx4)
+    LFz = _order(lt, bz0, bz0 + bz1, bz3 + bz4, bz4, bz0 + bz1 + bz2 + bz3 + bz4)
     f0x = bz0 * w0 + bz1 * w1 + bz2 * w2 + bz3 * w3 + bz4 * w4
     f0z = -(bx0 * w0 + bx1 * w1 + bx2 * w2 + bx3 * w3 + bx4 * w4)
-    Mu = o(
-        o(m00, m01, m02, m03, m04),
-        o(m01, m11, m12, m13, m14),
-        o(m02, m12, m22, m23, m24),
-        o(m03, m13, m23, m33, m34),
-        o(m04, m14, m24, m34, m44),
+    Mu = _order(
+        lt,
+        _order(lt, m00, m01, m02, m03, m04),
+        _order(lt, m01, m11, m12, m13, m14),
+        _order(lt, m02, m12, m22, m23, m24),
+        _order(lt, m03, m13, m23, m33, m34),
+        _order(lt, m04, m14, m24, m34, m44),
     )
-    Jhz = o(hz0, hz0 + hz1, 0.0, 0.0, hz0 + hz1)
-    Jhx = o(hx0, hx0 + hx1, 0.0, 0.0, hx0 + hx1)
-    qd = o(vks, vhs, vhw, vkw, dth)
-    t = PlanarTerms()
-    t.M, t.h, t.qd, t.stance = Mu, hu, qd, stance
-    t.P = [
+    Jhz = _order(lt, hz0, hz0 + hz1, 0.0, 0.0, hz0 + hz1)
+    Jhx = _order(lt, hx0, hx0 + hx1, 0.0, 0.0, hx0 + hx1)
+    qd = _order(lt, vks, vhs, vhw, vkw, dth)
+    P = (
         th,
         L * c0 + L * c1,
         L * s0 + L * s1 - L * s3 - L * s4,
         L * c0 + L * c1 - L * c3 - L * c4,
-    ]
-    t.J = [[0.0, 0.0, 0.0, 0.0, 1.0], Jhz, fx, fz]
-    t.Jdv = [
+    )
+    J = ((0.0, 0.0, 0.0, 0.0, 1.0), Jhz, fx, fz)
+    Jdv = (
         0.0,
         -L * c0 * w0 - L * c1 * w1,
         -L * s0 * w0 - L * s1 * w1 + L * s3 * w3 + L * s4 * w4,
         -L * c0 * w0 - L * c1 * w1 + L * c3 * w3 + L * c4 * w4,
-    ]
-    t.hip_x = Jhx
-    t.hip_x_dv = -L * s0 * w0 - L * s1 * w1
+    )
+    hip_x_dv = -L * s0 * w0 - L * s1 * w1
     # Whole-body COM and the ground force (Newton: lambda = m c_ddot + (0, m g)).
     im = 1.0 / _MASS
-    t.LF = [LFx, LFz]
-    t.lf0 = [f0x, f0z + _MG]
-    t.com = [
+    com = (
         (b[0] * s0 + b[1] * s1 + b[2] * s2 + b[3] * s3 + b[4] * s4) * im,
         (b[0] * c0 + b[1] * c1 + b[2] * c2 + b[3] * c3 + b[4] * c4) * im,
-    ]
-    t.com_J = [[x * im for x in LFx], [x * im for x in LFz]]
-    t.com_dv = [f0x * im, f0z * im]
+    )
+    com_J = (
+        (LFx[0] * im, LFx[1] * im, LFx[2] * im, LFx[3] * im, LFx[4] * im),
+        (LFz[0] * im, LFz[1] * im, LFz[2] * im, LFz[3] * im, LFz[4] * im),
+    )
+    com_dv = (f0x * im, f0z * im)
+    return (Mu, hu, P, J, Jdv, Jhx, hip_x_dv, com, com_J, com_dv, (LFx, LFz), (f0x, f0z + _MG), qd)
+
+
+def pinned_terms(q, v, stance: int) -> PlanarTerms:
+    """All pinned-stance terms at plant positions ``q`` (7) and velocities ``v`` (7), Python
+    floats or anything indexable, with leg ``stance`` (0 right, 1 left) pinned at its foot
+    point, as :class:`PlanarTerms` (Python lists): :func:`terms_tuple`."""
+    x = np.empty(2 * _NQ)
+    x[:_NQ] = q
+    x[_NQ:] = v
+    (M, h, P, J, Jdv, hip_x, hip_x_dv, com, com_J, com_dv, LF, lf0, qd) = terms_tuple(x, stance)
+    t = PlanarTerms()
+    t.M = [list(r) for r in M]
+    t.h, t.P, t.J, t.Jdv = list(h), list(P), [list(r) for r in J], list(Jdv)
+    t.hip_x, t.hip_x_dv = list(hip_x), hip_x_dv
+    t.com, t.com_J, t.com_dv = list(com), [list(r) for r in com_J], list(com_dv)
+    t.LF, t.lf0, t.qd, t.stance = [list(r) for r in LF], list(lf0), list(qd), stance
     return t
 
 
-def com_momentum(q, v, px: float, pz: float) -> tuple[float, float, float, float, float]:
-    """Whole-body COM and angular momentum of the floating biped at plant positions ``q`` (7)
-    and velocities ``v`` (7) (Python floats or indexable; every velocity counts, the base's
-    too): (c_x, c_z [m], cdot_x, cdot_z [m/s], L_y [kg m^2/s]), world frame, L_y about the world
-    point (px, pz) [m] (y component of sum m_i (r_i - p) x v_i + I_i omega_i, so positive
-    about +y, the pitch direction of :mod:`lipwalk_drake.model`)."""
-    x0, z0, th = q[model.Q_X], q[model.Q_Z], q[model.Q_PITCH]
-    vx0, vz0, dth = v[model.Q_X], v[model.Q_Z], v[model.Q_PITCH]
+_QX, _QZ, _TI, _LI = model.Q_X, model.Q_Z, model.TORSO_INERTIA, model.LINK_INERTIA
+_LEG_Q = tuple(tuple(p) for p in model.LEG_Q)
+
+
+@numba.njit(cache=True)
+def com_momentum_x(x: np.ndarray, px: float, pz: float) -> tuple[float, float, float, float, float]:
+    """Whole-body COM and angular momentum of the floating biped at plant state ``x`` = [q (7),
+    v (7)] (float64; every velocity counts, the base's too): (c_x, c_z [m], cdot_x, cdot_z
+    [m/s], L_y [kg m^2/s]), world frame, L_y about the world point (px, pz) [m] (y component of
+    sum m_i (r_i - p) x v_i + I_i omega_i, so positive about +y, the pitch direction of
+    :mod:`lipwalk_drake.model`). Compiled as :func:`terms_tuple` (IEEE, in the order written)."""
+    x0, z0, th = x[_QX], x[_QZ], x[_QP]
+    vx0, vz0, dth = x[_NQ + _QX], x[_NQ + _QZ], x[_NQ + _QP]
     sin, cos = math.sin, math.cos
     st, ct = sin(th), cos(th)
     # torso COM (above the hip): position, velocity, moment of m r x v about the origin
     bx, bz = x0 + _CT * st, z0 + _CT * ct
     bvx, bvz = vx0 + _CT * ct * dth, vz0 - _CT * st * dth
     mx, mz, mvx, mvz = _MT * bx, _MT * bz, _MT * bvx, _MT * bvz
-    lo = _MT * (bz * bvx - bx * bvz) + model.TORSO_INERTIA * dth
-    for ih, ik in model.LEG_Q:
-        a1 = th + q[ih]
-        a2 = a1 + q[ik]
-        d1 = dth + v[ih]
-        d2 = d1 + v[ik]
+    lo = _MT * (bz * bvx - bx * bvz) + _TI * dth
+    for leg in _LEG_Q:
+        ih, ik = leg[0], leg[1]
+        a1 = th + x[ih]
+        a2 = a1 + x[ik]
+        d1 = dth + x[_NQ + ih]
+        d2 = d1 + x[_NQ + ik]
         s1, c1, s2, c2 = sin(a1), cos(a1), sin(a2), cos(a2)
         # thigh COM: hip - c (sin a1, cos a1); knee: hip - L (...); shank COM: knee - c (a2)
         tx, tz = x0 - _C * s1, z0 - _C * c1
@@ -278,7 +313,16 @@ def com_momentum(q, v, px: float, pz: float) -> tuple[float, float, float, float
         mvx += _ML * (tvx + svx)
         mvz += _ML * (tvz + svz)
         lo += _ML * (tz * tvx - tx * tvz + sz * svx - sx * svz)
-        lo += model.LINK_INERTIA * (d1 + d2)
+        lo += _LI * (d1 + d2)
     im = 1.0 / _MASS
     # about p: L_p = L_O - (p x m cdot)_y = L_O - (pz m cdot_x - px m cdot_z)
     return mx * im, mz * im, mvx * im, mvz * im, lo - (pz * mvx - px * mvz)
+
+
+def com_momentum(q, v, px: float, pz: float) -> tuple[float, float, float, float, float]:
+    """:func:`com_momentum_x` at plant positions ``q`` (7) and velocities ``v`` (7), Python
+    floats or anything indexable."""
+    x = np.empty(2 * _NQ)
+    x[:_NQ] = q
+    x[_NQ:] = v
+    return com_momentum_x(x, float(px), float(pz))

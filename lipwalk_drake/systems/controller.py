@@ -58,25 +58,28 @@ from pydrake.multibody.tree import JacobianWrtVariable
 from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
 
 from lipwalk_drake import model, planar
-from lipwalk_drake.control.small_linalg import (
-    beta_limit,
-    chol4,
-    chol_solve,
-    dot5,
-    nearest_feasible,
-    null_vector5,
-)
+from lipwalk_drake.control import law
+from lipwalk_drake.control.small_linalg import nearest_feasible, null_vector5
 from lipwalk_drake.control_config import ControllerConfig
 from lipwalk_drake.dynamics import PAPER_TO_ACTUATOR, UNACTUATED, PinnedStanceDynamics, PinnedTerms
 from lipwalk_drake.lip import LipModel
 from lipwalk_drake.systems.ports import (
+    PLAN_STATE_FIELDS,
     PLAN_STATE_SIZE,
+    TASK_TARGET_SLICES,
     TASK_TARGETS_SIZE,
     PlanState,
     TaskTargets,
 )
 
 _ACTUATOR_ORDER = tuple(PAPER_TO_ACTUATOR.tolist())
+# The planner-state entries the compiled law reads, and its layout of the targets (checked).
+_STANCE = PLAN_STATE_FIELDS.index("stance")
+_T_TOUCHDOWN = PLAN_STATE_FIELDS.index("t_touchdown")
+_TRANSFER_HOLD = PLAN_STATE_FIELDS.index("transfer_hold")
+for _name, _start, _n in law.TGT_BLOCKS:
+    if TASK_TARGET_SLICES[_name] != slice(_start, _start + _n):
+        raise RuntimeError(f"control.law.TGT_BLOCKS {_name} differs from ports' targets layout")
 
 
 class ControlLawValue:
@@ -92,19 +95,22 @@ class ControlLawValue:
             transfer or beta = 0 QP replaced the command.
         dyn, terms: this context's scratch for mode "paper" (a pinned-stance dynamics object
             with its own plant context, and its terms; None for mode "completed", which
-            computes in closed form): overwritten by each calculation before being read, never
-            carried from one calculation to the next.
+            computes in closed form); out: mode "completed"'s (the compiled law's result,
+            :data:`lipwalk_drake.control.law.OUT_SIZE`): overwritten by each calculation
+            before being read, never carried from one calculation to the next.
     A clone of the context (``copy.deepcopy`` of this value) copies the result and gets
     scratch of its own.
     """
 
-    __slots__ = ("tau", "diagnostics", "dyn", "terms", "_plant")
+    __slots__ = ("tau", "diagnostics", "dyn", "terms", "out", "_plant")
 
     def __init__(self, plant: MultibodyPlant | None) -> None:
         """``plant``: the plant of mode "paper"'s Drake scratch; None: no scratch."""
         self._plant = plant
-        self.tau = np.zeros(model.NU)
-        self.diagnostics = np.zeros(4)
+        self.out = np.zeros(law.OUT_SIZE)
+        # Views of ``out``: the compiled law writes the outputs in place.
+        self.tau = self.out[law.O_ACT : law.O_ACT + model.NU]
+        self.diagnostics = self.out[law.O_DIAG : law.O_DIAG + 4]
         self.dyn = PinnedStanceDynamics(plant) if plant is not None else None
         self.terms = PinnedTerms() if plant is not None else None
 
@@ -155,14 +161,11 @@ class TaskSpaceController(LeafSystem):
         self.set_name("task_space_controller")
         cfg = self._cfg = controller
         self._plant = plant
-        self._lip_point = lip_model.point
-        self._transfer_time = weight_transfer
         # |Fx|/Fz limit of the feasibility checks [-]; None: no friction limit.
         margin = cfg.friction_margin
         self._mu_limit = None if margin is None else margin * lip_model.mu
         self._kp = np.array(cfg.kp)
         self._kd = np.array(cfg.kd)
-        self._kp_l, self._kd_l = list(cfg.kp), list(cfg.kd)
         self._lim = cfg.torque_limit
         self._world = plant.world_frame()
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
@@ -185,6 +188,33 @@ class TaskSpaceController(LeafSystem):
             self._fxd = self.DeclareDiscreteState(BasicVector(np.full(8, np.nan)))
             self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._store_forces)
             deps.add(self.xd_ticket())
+        # The compiled law's settings (control.law's prm and flags layouts), constant.
+        prm = np.zeros(law.PRM_SIZE)
+        prm[law.P_KP : law.P_KP + 4] = cfg.kp
+        prm[law.P_KD : law.P_KD + 4] = cfg.kd
+        prm[law.P_LIM] = cfg.torque_limit
+        prm[law.P_MU] = np.nan if self._mu_limit is None else self._mu_limit
+        prm[law.P_TRANSFER] = weight_transfer
+        prm[law.P_AHEAD] = cfg.normal_force_lookahead / self._dt if self._fz_rate else 0.0
+        self._prm = prm
+        flags = np.zeros(law.FLAGS_SIZE, dtype=np.int64)
+        flags[law.F_HEIGHT_COM] = cfg.height_task == "com"
+        flags[law.F_PHASE] = cfg.phase_in_jacobian
+        flags[law.F_LIP_COM] = lip_model.point == "com"
+        flags[law.F_SCALE_VERTICAL] = cfg.scale_vertical
+        flags[law.F_FZ_RATE] = self._fz_rate
+        flags[law.F_TRANSFER_QP] = cfg.transfer_qp
+        flags[law.F_FEASIBILITY] = {
+            "beta": law.FEAS_BETA,
+            "qp": law.FEAS_QP,
+            "beta_qp": law.FEAS_BETA_QP,
+        }[cfg.feasibility]
+        flags[law.F_COAST] = cfg.coast_swing
+        flags[law.F_NULL] = cfg.null_space
+        flags[law.F_TORQUE] = cfg.torque_scaling
+        flags[law.F_ORDER : law.F_ORDER + 4] = _ACTUATOR_ORDER
+        self._flags = flags
+        self._no_forces, self._no_hist = np.zeros(4), np.full(8, np.nan)  # read-only stand-ins
         scratch_plant = plant if cfg.mode == "paper" else None  # Drake scratch: paper only
         self._law = self.DeclareCacheEntry(
             "control_law",
@@ -194,18 +224,18 @@ class TaskSpaceController(LeafSystem):
             ),
             prerequisites_of_calc=deps,
         )
-        law = {self._law.ticket()}
+        law_ticket = {self._law.ticket()}
         self.DeclareVectorOutputPort(
             "actuation",
             model.NU,
             lambda c, o: o.SetFromVector(self._law.Eval(c).tau),
-            prerequisites_of_calc=law,
+            prerequisites_of_calc=law_ticket,
         )
         self.DeclareVectorOutputPort(
             "diagnostics",
             4,
             lambda c, o: o.SetFromVector(self._law.Eval(c).diagnostics),
-            prerequisites_of_calc=law,
+            prerequisites_of_calc=law_ticket,
         )
 
     # -- helpers ----------------------------------------------------------------------------
@@ -226,13 +256,13 @@ class TaskSpaceController(LeafSystem):
         return c[0::2], Jc @ t.T, Jc @ t.Tdv + bc
 
     def _torques(
-        self, context: Context, dyn: PinnedStanceDynamics, terms: PinnedTerms
-    ) -> tuple[list[float], tuple[float, float, float, float]]:
+        self, context: Context, w: ControlLawValue
+    ) -> tuple[list[float], tuple[float, float, float, float]] | None:
         """(unsaturated torques (4, paper order) [N m], diagnostics (4)) at ``context``, with
-        ``dyn`` and ``terms`` as scratch (mode "paper" only)."""
+        ``w``'s scratch; None when the compiled law already wrote ``w``'s outputs."""
         if self._cfg.mode == "paper":
-            return self._paper_torques(context, dyn, terms)
-        return self._completed_torques(context)
+            return self._paper_torques(context, w.dyn, w.terms)
+        return self._completed_torques(context, w.out)
 
     def _paper_torques(self, context: Context, dyn: PinnedStanceDynamics, terms: PinnedTerms):
         """Mode "paper": the pinned terms through Drake (:mod:`lipwalk_drake.dynamics`)."""
@@ -248,127 +278,42 @@ class TaskSpaceController(LeafSystem):
         return self._paper(dyn, t, P, J, Jdv, qd, tgt_np.P_des, tgt_np.Pdot_des, tgt_np.Pddot_des)
 
     def _completed_torques(
-        self, context: Context
-    ) -> tuple[list[float], tuple[float, float, float, float]]:
-        """Mode "completed": the pinned terms in closed form (:mod:`lipwalk_drake.planar`).
-
-        Every vector and matrix is a Python list of floats (rows of 5 for the 4 x 5 task
-        Jacobian and the 5 x 5 inertia): at this size scalar arithmetic costs a fraction of
-        numpy's per-call overhead. numpy is used only where the QP runs (rare ticks)."""
-        cfg = self._cfg
-        xs = self._state_in.Eval(context).tolist()
-        plan = PlanState(self._plan_in.Eval(context).tolist())  # Python floats: the same values
-        tgt = TaskTargets(self._tgt_in.Eval(context).tolist())  # Python floats (blocks are lists)
-        stance = int(plan.stance)
-        t = planar.pinned_terms(xs[:7], xs[7:], stance)
-        P, Jt, Jdv, qd = list(t.P), t.J, list(t.Jdv), t.qd
-        J = [list(r) for r in Jt]
-        pd, vd, ad = tgt.P_des, tgt.Pdot_des, tgt.Pddot_des
-        if cfg.height_task == "com":
-            P[1], J[1], Jdv[1] = t.com[1], list(t.com_J[1]), t.com_dv[1]
-        kp, kd = self._kp_l, self._kd_l
-        e = [a - b for a, b in zip(P, pd)]
-        if cfg.phase_in_jacobian:
-            if self._lip_point == "com":
-                Jx, Jdvx = t.com_J[0], t.com_dv[0]
-            else:
-                Jx, Jdvx = t.hip_x, t.hip_x_dv
-            d1, d2 = tgt.dP_dx, tgt.d2P_dx2
-            xd = dot5(Jx, qd)
-            for i in range(4):
-                di = d1[i]
-                if di != 0.0:
-                    J[i] = [a - di * b for a, b in zip(J[i], Jx)]
-            guard = tgt.landing_guard
-            if guard[0] != 0.0:  # landing guard: the y_sw target depends on x_sw(q)
-                xsd = dot5(Jt[2], qd)
-                g0 = guard[0]
-                J[3] = [a - g0 * b for a, b in zip(J[3], Jt[2])]
-                Jdv[3] -= guard[1] * xsd * xsd + g0 * t.Jdv[2]
-            # pd already is P_des(x); the slope terms replace vd, ad.
-            ed = [dot5(r, qd) for r in J]
-            xx = xd * xd
-            cmd = [
-                -kp[i] * e[i] - kd[i] * ed[i] - (Jdv[i] - d2[i] * xx - d1[i] * Jdvx)
-                for i in range(4)
-            ]
-            vt, at = tgt.swing_dt, tgt.swing_dt2
-            if vt[0] != 0.0 or vt[1] != 0.0 or at[0] != 0.0 or at[1] != 0.0:
-                # Swing targets that are functions of time too (a catch step): y = P -
-                # P_des(x(q), t), ydot = J_y qdot - dP_des/dt, and the same for ydd.
-                for i in (2, 3):
-                    cmd[i] += at[i - 2] + kd[i] * vt[i - 2]
-        else:
-            ed = [dot5(r, qd) for r in J]
-            cmd = [ad[i] - kp[i] * e[i] - kd[i] * (ed[i] - vd[i]) - Jdv[i] for i in range(4)]
-        # Split the command into the swing row(s) (b), scaled by beta, and the rest (a).
-        ra = list(cmd)
-        ra[2] = 0.0
-        if cfg.scale_vertical:
-            ra[3] = 0.0
-        rb = [c_ - a_ for c_, a_ in zip(cmd, ra)]
-        in_transfer = (
-            plan.t_touchdown >= 0.0 and context.get_time() - plan.t_touchdown < self._transfer_time
-        ) or plan.transfer_hold > 0.0
-        forces = (
-            self._forces_in.Eval(context).tolist() if self._forces_in.HasValue(context) else None
+        self, context: Context, out: np.ndarray
+    ) -> tuple[list[float], tuple[float, float, float, float]] | None:
+        """Mode "completed": one call of the compiled law (:func:`law.completed_law`), with
+        ``out`` (the context's scratch) for its result. None: the law wrote the saturated
+        outputs into ``out``; on the rare ticks it asks for the QP, :meth:`_qp` (numpy) on the
+        Jacobian and command it returns: (unsaturated torques, diagnostics) as :meth:`_torques`."""
+        x = self._state_in.Eval(context)
+        plan = self._plan_in.Eval(context)
+        stance = int(plan[_STANCE])
+        has_forces = self._forces_in.HasValue(context)
+        forces = self._forces_in.Eval(context) if has_forces else self._no_forces
+        hist = context.get_discrete_state_vector().value() if self._fz_rate else self._no_hist
+        code = law.completed_law(
+            x,
+            stance,
+            plan[_T_TOUCHDOWN],
+            plan[_TRANSFER_HOLD],
+            context.get_time(),
+            self._tgt_in.Eval(context),
+            forces,
+            has_forces,
+            hist,
+            self._prm,
+            self._flags,
+            out,
         )
-        fz_meas = forces[2 * stance + 1] if forces is not None else np.inf
-        if self._fz_rate and forces is not None:
-            prev = context.get_discrete_state_vector().GetAtIndex(2 * stance + 1)
-            if prev == prev:  # not NaN (the first tick)
-                ahead = cfg.normal_force_lookahead / self._dt
-                fz_meas = min(fz_meas, fz_meas + (fz_meas - prev) * ahead)
-        sh = self._shared(t, J)
-        if in_transfer and cfg.transfer_qp and forces is not None and forces[3 - 2 * stance] < 1.0:
-            ta, _, la, _ = self._family(t, J, sh, cmd, [0.0] * 4)
-            if self._infeasible(ta, la, fz_meas):
-                tau, diag = self._qp(t, J, cmd, fz_meas, False)
-                return tau, (-1.0, *diag[1:])
-        if cfg.feasibility == "qp":
-            return self._qp(t, J, cmd, fz_meas, in_transfer)
-        ta, tb, la, lb = self._family(t, J, sh, ra, rb)
-        beta = 1.0 if in_transfer else self._beta(ta, tb, la, lb, fz_meas)
-        Jf, raf, rbf = J, ra, rb  # the family the torques below are of
-        if beta < 1.0 and cfg.coast_swing and cfg.phase_in_jacobian:
-            # The phase-coupled swing row keeps the foot locked to the LIP point's progress even
-            # at beta = 0. Coasting instead scales the foot's own horizontal acceleration,
-            # x_sw_ddot = beta (Pdd_des,x - kp e - kd edot) with Pdd_des,x from x_ddot = g x/z0.
-            J2 = list(J)
-            J2[2] = Jt[2]
-            ra2 = list(ra)
-            ra2[2] = -t.Jdv[2]
-            rb2 = [0.0] * 4
-            rb2[2] = (
-                tgt.Pddot_des_x_swing
-                - kp[2] * e[2]
-                - kd[2] * (dot5(Jt[2], qd) - tgt.Pdot_des_x_swing)
-            )
-            f2 = self._family(t, J2, self._shared(t, J2), ra2, rb2)
-            beta = self._beta(*f2, fz_meas)
-            ta, tb, la, lb = f2
-            Jf, raf, rbf = J2, ra2, rb2
-        tau = [a + beta * b for a, b in zip(ta, tb)]
-        lam = [a + beta * b for a, b in zip(la, lb)]
-        if cfg.feasibility == "beta_qp" and not in_transfer and self._infeasible(tau, lam, fz_meas):
-            # The scaled command can still be infeasible: rows the swing scale cannot fix (the
-            # posture rows alone pull on the ground, leave the cone or pass the torque limit).
-            # Then the nearest feasible whole task acceleration to it, ra + beta rb, so every
-            # command sent is feasible whenever one is.
-            r = [a + beta * b for a, b in zip(raf, rbf)]
-            tau, diag = self._qp(t, Jf, r, fz_meas, False)
-            return tau, (-1.0, *diag[1:])
-        return tau[:4], (beta, lam[0], lam[1], tau[UNACTUATED])
-
-    def _infeasible(self, ta, la, fz_meas: float) -> bool:
-        """Whether torques ``ta`` (5, paper order) or ground force ``la`` (2) break a limit."""
-        cfg = self._cfg
-        if cfg.torque_scaling and max(abs(ta[0]), abs(ta[1]), abs(ta[2]), abs(ta[3])) > self._lim:
-            return True
-        if self._mu_limit is not None:
-            fz = min(la[1], fz_meas)
-            return abs(la[0]) > self._mu_limit * fz
-        return False
+        if code == law.DONE:
+            return None  # the law wrote the outputs into ``out``
+        J = out[law.O_J : law.O_J + 20].reshape(4, 5).tolist()
+        r = out[law.O_R : law.O_R + 4].tolist()
+        fz = float(out[law.O_FZ])
+        t = planar.pinned_terms(x[:7], x[7:], stance)
+        if code == law.QP_ALWAYS or code == law.QP_ALWAYS_TRANSFER:
+            return self._qp(t, J, r, fz, code == law.QP_ALWAYS_TRANSFER)
+        tau, diag = self._qp(t, J, r, fz, False)
+        return tau, (-1.0, *diag[1:])
 
     def _qp(self, t: planar.PlanarTerms, J, cmd, fz_meas: float, in_transfer: bool) -> tuple:
         """(torques (4, paper order) [N m], diagnostics (4)) of the feasible task acceleration
@@ -423,79 +368,6 @@ class TaskSpaceController(LeafSystem):
         tc, lc = tc.tolist(), lc.tolist()
         return tc[:4], (flag, lc[0], lc[1], tc[UNACTUATED])
 
-    def _shared(self, t: planar.PlanarTerms, J: list) -> tuple:
-        """What every :meth:`_family` of task Jacobian ``J`` (4 rows of 5) shares: (the Cholesky
-        factor of J J^T, the null vector n of J (None without ``null_space``), M_5 (row 5 of
-        M), M_5 n)."""
-        chol = chol4(J)
-        if self._cfg.null_space:
-            n = null_vector5(J)
-            M5 = t.M[UNACTUATED]
-            return chol, n, M5, dot5(M5, n)
-        return chol, None, None, None
-
-    def _family(self, t: planar.PlanarTerms, J: list, sh: tuple, ra, rb):
-        """Torques and ground force affine in beta: (tau_a, tau_b, lambda_a, lambda_b), lists.
-
-        qdd = J# (ra + beta rb) (+ the null-space term that balances the unactuated row),
-        tau = M qdd + C qdot + G (paper order, 5 rows; the 5th is the residual), lambda = LF qdd
-        + lf0. ``sh`` is :meth:`_shared` of ``J``.
-        """
-        chol, n, M5, m5n = sh
-        a0, a1, a2, a3 = chol_solve(chol, ra)
-        b0, b1, b2, b3 = chol_solve(chol, rb)
-        j0, j1, j2, j3 = J
-        qa = [j0[k] * a0 + j1[k] * a1 + j2[k] * a2 + j3[k] * a3 for k in range(5)]
-        qb = [j0[k] * b0 + j1[k] * b1 + j2[k] * b2 + j3[k] * b3 for k in range(5)]
-        h = t.h
-        if n is not None:
-            ca = (dot5(M5, qa) + h[UNACTUATED]) / m5n
-            cb = dot5(M5, qb) / m5n
-            qa = [a - ca * b for a, b in zip(qa, n)]
-            qb = [a - cb * b for a, b in zip(qb, n)]
-        # M qdd + h and LF qdd + lf0 with the dot products written out (dot5's order).
-        p0, p1, p2, p3, p4 = qa
-        r0, r1, r2, r3, r4 = qb
-        M = t.M
-        ta = [m[0] * p0 + m[1] * p1 + m[2] * p2 + m[3] * p3 + m[4] * p4 + hh for m, hh in zip(M, h)]
-        tb = [m[0] * r0 + m[1] * r1 + m[2] * r2 + m[3] * r3 + m[4] * r4 for m in M]
-        LFx, LFz = t.LF
-        la = [dot5(LFx, qa) + t.lf0[0], dot5(LFz, qa) + t.lf0[1]]
-        lb = [dot5(LFx, qb), dot5(LFz, qb)]
-        return ta, tb, la, lb
-
-    def _beta(self, ta, tb, la, lb, fz_meas: float) -> float:
-        """Largest beta in [0, 1] within the torque limit and the friction margin."""
-        cfg = self._cfg
-        beta = 1.0
-        if cfg.torque_scaling:
-            lim = self._lim
-            ta4, tb4 = ta[:4], tb[:4]
-            beta = min(
-                beta,
-                beta_limit(
-                    [a - lim for a in ta4] + [-a - lim for a in ta4],
-                    tb4 + [-b for b in tb4],
-                ),
-            )
-        if self._mu_limit is not None:
-            mu = self._mu_limit
-            # The rigid pinned model cannot foresee the contact's own vertical oscillation
-            # after touchdown, so the measured normal force also bounds the cone.
-            la0, la1 = la[0], la[1]
-            lb0, lb1 = lb[0], lb[1]
-            fz_a, fz_b = la1, lb1
-            if fz_meas < la1:
-                fz_a, fz_b = fz_meas, 0.0
-            beta = min(
-                beta,
-                beta_limit(
-                    (la0 - mu * fz_a, -la0 - mu * fz_a),
-                    (lb0 - mu * fz_b, -lb0 - mu * fz_b),
-                ),
-            )
-        return beta
-
     def _paper(self, dyn: PinnedStanceDynamics, t: PinnedTerms, P, J, Jdv, qd, pd, vd, ad) -> tuple:
         """Eq (36) literally: qdd = J# (Pdd_des - Kp e - Kd edot) + d(J#)/dt Pdot.
 
@@ -530,7 +402,10 @@ class TaskSpaceController(LeafSystem):
     def _calc_law(self, context: Context, value: AbstractValue) -> None:
         """The ``control_law`` cache entry: torques (saturated, actuation order) and diagnostics."""
         w: ControlLawValue = value.get_mutable_value()
-        tau, diag = self._torques(context, w.dyn, w.terms)
+        res = self._torques(context, w)
+        if res is None:
+            return
+        tau, diag = res
         lim = self._lim
         w.tau[:] = [min(max(tau[k], -lim), lim) for k in _ACTUATOR_ORDER]
         w.diagnostics[:] = diag

@@ -68,14 +68,20 @@ class LipState:
         world], the plant at positions ``q`` (7) and velocities ``v`` (7), Python floats or
         indexable: with the COM, x from its position and xdot = L_y / (m z0), L_y the angular
         momentum about the foot point."""
-        return self.with_com_velocity(q, v, foot_x, foot_z)[:2]
+        xs = np.empty(2 * model.NQ)
+        xs[: model.NQ] = q
+        xs[model.NQ :] = v
+        return self.with_com_velocity(xs, foot_x, foot_z)[:2]
 
-    def with_com_velocity(self, q, v, foot_x: float, foot_z: float) -> tuple[float, float, float]:
-        """(x, xdot) as :meth:`__call__` and the whole-body COM's horizontal velocity [m/s]
-        (world; nan with the hip as LIP point), from one closed-form evaluation."""
+    def with_com_velocity(
+        self, xs: np.ndarray, foot_x: float, foot_z: float
+    ) -> tuple[float, float, float]:
+        """(x, xdot) as :meth:`__call__` at plant state ``xs`` = [q, v] (14, float64) and the
+        whole-body COM's horizontal velocity [m/s] (world; nan with the hip as LIP point),
+        from one closed-form evaluation (:func:`lipwalk_drake.planar.com_momentum_x`)."""
         if self._lip.point == "hip":
-            return q[model.Q_X] - foot_x, v[model.Q_X], math.nan
-        cx, _, cvx, _, ly = planar.com_momentum(q, v, foot_x, foot_z)
+            return float(xs[model.Q_X]) - foot_x, float(xs[model.NQ + model.Q_X]), math.nan
+        cx, _, cvx, _, ly = planar.com_momentum_x(xs, float(foot_x), float(foot_z))
         return cx - foot_x, ly / (self._mass * self._lip.z0), cvx
 
 
@@ -265,9 +271,8 @@ class LipFootPlacementPlanner(LeafSystem):
         s = PlanState(state)  # named view: writes go to ``state``
         xs = self._state_in.Eval(context)
         q, v = xs[:7], xs[7:]
-        ql, vl = xs[:7].tolist(), xs[7:].tolist()  # floats for the closed-form LIP point
         stance = int(s.stance)
-        x, xd, com_vx = self._lip.with_com_velocity(ql, vl, s.foot_x_W, s.foot_z_W)
+        x, xd, com_vx = self._lip.with_com_velocity(xs, s.foot_x_W, s.foot_z_W)
         X_step = s.X_step
         x_acc = x
         if sw.retime:  # the swing's own progress decides when a touchdown counts
@@ -292,7 +297,7 @@ class LipFootPlacementPlanner(LeafSystem):
             new = 1 - stance
             s.stance = new
             s.foot_x_W, s.foot_z_W = feet[new]
-            x, xd = self._lip(ql, vl, feet[new, 0], feet[new, 1])
+            x, xd, _ = self._lip.with_com_velocity(xs, feet[new, 0], feet[new, 1])
             s.x_start_S = x
             s.transfer_hold = 1.0 if sw.transfer_min_force is not None else 0.0
             s.L_prev = -x if p.measured_prev_step else s.L_des
@@ -403,9 +408,7 @@ class LipFootPlacementPlanner(LeafSystem):
         if span <= 1e-6:
             return
         sig = (x - x_start) / span - s.swing_lag
-        st = int(s.stance)
-        feet = model.foot_points(q)
-        x_sw = feet[1 - st, 0] - feet[st, 0]
+        x_sw = model.swing_foot_x(q, int(s.stance))
         xs0 = s.swing_x0_S
         xe = X_step + s.L_des
         c = min(max(sig, 0.0), 1.0)

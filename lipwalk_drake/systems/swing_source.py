@@ -132,14 +132,14 @@ class SwingTrajectorySource(LeafSystem):
         """The ``targets`` output."""
         out.SetFromVector(self._targets(context))
 
-    def phase_state(self, xs, foot_x: float) -> tuple[float, float]:
-        """(x, xdot) of the phase variable in S [m, m/s] at plant state ``xs`` (14, Python
-        floats or indexable): hip (paper) or whole-body COM position and velocity
-        (:func:`lipwalk_drake.planar.com_momentum`), relative to the world x ``foot_x`` [m] of
+    def phase_state(self, xs: np.ndarray, foot_x: float) -> tuple[float, float]:
+        """(x, xdot) of the phase variable in S [m, m/s] at plant state ``xs`` (14, float64):
+        hip (paper) or whole-body COM position and velocity
+        (:func:`lipwalk_drake.planar.com_momentum_x`), relative to the world x ``foot_x`` [m] of
         the stance foot point."""
         if self._lip.point == "hip":
-            return xs[model.Q_X] - foot_x, xs[model.NQ + model.Q_X]
-        cx, _, cvx, _, _ = planar.com_momentum(xs[:7], xs[7:], 0.0, 0.0)
+            return float(xs[model.Q_X]) - foot_x, float(xs[model.NQ + model.Q_X])
+        cx, _, cvx, _, _ = planar.com_momentum_x(xs, 0.0, 0.0)
         return cx - foot_x, cvx
 
     def _targets(self, context: Context) -> np.ndarray:
@@ -150,7 +150,7 @@ class SwingTrajectorySource(LeafSystem):
         # Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
         p = PlanState(self._plan_in.Eval(context).tolist())
         X_step, x_start = p.X_step, p.x_start_S
-        x, xd = self.phase_state(xs.tolist(), p.foot_x_W)
+        x, xd = self.phase_state(xs, p.foot_x_W)
         xdd = m.g * x / m.z0  # LIP, eq (2)
         kap = 1.0
         if sw.retime:
@@ -211,9 +211,7 @@ class SwingTrajectorySource(LeafSystem):
         # The swing foot's height: the curve's, or the landing guard's (held, no motion).
         y, yd, ydd, y1, y2 = yw, yw1 * xd, yw2 * xd * xd + yw1 * xdd, yw1 * kap, yw2 * kap * kap
         if sw.guard_height is not None and sw.shape == "smooth" and x < X_step:
-            st = int(p.stance)
-            feet = model.foot_points(xs[:7])
-            x_sw = feet[1 - st, 0] - feet[st, 0]
+            x_sw = model.swing_foot_x(xs[:7], int(p.stance))
             xe = X_step + L_des
             yg, kg = landing_guard(x_sw, xs0, xe, sw.guard_height, sw.guard_start)
             if yg > yw:
