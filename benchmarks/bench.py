@@ -14,7 +14,8 @@ Measured in one process, interleaved and repeated:
   * the push map of issue 13: ``lipwalk sweep paper_edes05 --grid magnitude=0:190:20 --grid
     phase=0:0.95:20 --workers 2`` (400 cells, into a fresh CSV) as wall time over the median
     bare-plant 8 s run of this same bench run (``push_map_400_vs_bare_plant_8s: K``), and a
-    40-cell map with 1 and with 2 workers (the speed-up of the second worker).
+    40-cell map with 1 and with 2 workers, twice each in the order 1, 2, 2, 1 (the speed-up
+    of the second worker: the ratio of the sums).
 The last line is exactly ``closed_loop_vs_bare_plant: R``, R the median wall-time ratio.
 """
 
@@ -155,9 +156,15 @@ def main() -> int:
             f"({args.episode_duration:g} s episodes)"
         )
     if not args.no_push_map:
-        one, two = sweep_wall(SMALL_MAP, 1), sweep_wall(SMALL_MAP, 2)
-        print(f"{'push map, 40 cells, 1 worker':<44} {one:>9.1f} s wall")
-        print(f"{'push map, 40 cells, 2 workers':<44} {two:>9.1f} s wall")
+        # 1, 2, 2, 1 workers: a drift of the machine's speed over the four runs (measured
+        # here at up to 40 % between runs of the same map) cancels in the sums.
+        walls: dict[int, list[float]] = {1: [], 2: []}
+        for workers in (1, 2, 2, 1):
+            walls[workers].append(sweep_wall(SMALL_MAP, workers))
+        for workers, label in ((1, "1 worker"), (2, "2 workers")):
+            a, b = walls[workers]
+            print(f"{f'push map, 40 cells, {label}':<44} {a:>9.1f} {b:>9.1f}  s wall (2 runs)")
+        one, two = sum(walls[1]), sum(walls[2])
         print(f"push_map_40_speedup_2_vs_1_workers: {one / two:.2f}")
         big = sweep_wall(PUSH_MAP, 2)
         print(f"{'push map, 400 cells, 2 workers':<44} {big:>9.1f} s wall")
