@@ -73,6 +73,7 @@ class _ControllerStandIn(LeafSystem):
             self.DeclareVectorInputPort("planner_state", PLAN_STATE_SIZE),
             self.DeclareVectorInputPort("targets", TASK_TARGETS_SIZE),
             self.DeclareVectorInputPort("foot_forces_W", 4),
+            self.DeclareVectorInputPort("foot_forces_prev_W", 4),
         ]
         self.DeclareVectorOutputPort("actuation", model.NU, self._calc)
 

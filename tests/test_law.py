@@ -159,3 +159,22 @@ def test_a_singular_task_jacobian_raises():
     with pytest.raises(np.linalg.LinAlgError, match="singular"):
         # J rows: theta, hip height (zero at straight legs), swing x, swing y
         _call(x, tgt, null_space=0)
+
+
+def test_the_normal_force_lookahead_bounds_fz_along_its_last_change():
+    """Fz bound = min(Fz, Fz + (Fz - Fz_prev) * lookahead/dt): falling, it is extrapolated;
+    rising, the measured value; no earlier sample (NaN), the measured value."""
+    rng = np.random.default_rng(25)
+    x, tgt = _state(rng), _targets(rng)
+    prm = np.zeros(law.PRM_SIZE)
+    prm[law.P_KP : law.P_KP + 4], prm[law.P_KD : law.P_KD + 4] = KP, KD
+    prm[law.P_LIM], prm[law.P_MU], prm[law.P_TRANSFER], prm[law.P_AHEAD] = 1e9, 0.4, 0.03, 2.0
+    flags = np.zeros(law.FLAGS_SIZE, dtype=np.int64)
+    flags[law.F_FZ_RATE] = flags[law.F_NULL] = flags[law.F_TORQUE] = 1
+    flags[law.F_ORDER : law.F_ORDER + 4] = [1, 0, 2, 3]
+    forces = np.array([5.0, 300.0, 0.0, 0.0])  # right foot (stance 0) carries 300 N
+    for fz_prev, bound in ((320.0, 260.0), (280.0, 300.0), (np.nan, 300.0)):
+        out = np.zeros(law.OUT_SIZE)
+        prev = np.array([5.0, fz_prev, 0.0, 0.0])
+        law.completed_law(x, 0, -1.0, 0.0, 1.0, tgt, forces, True, prev, prm, flags, out)
+        assert out[law.O_FZ] == bound

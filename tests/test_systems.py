@@ -470,7 +470,7 @@ def test_controller_saturates_each_torque_at_the_limit(plant, beta, phi):
 
 def test_controller_computes_the_law_once_for_both_outputs(plant):
     """actuation and diagnostics read one cache entry: one control-law computation per change
-    of what it depends on (an input, the time, the discrete state), none for a second read."""
+    of what it depends on (an input, the time), none for a second read."""
     g = _cfg("completed")
     ctrl, ctx = _controller(plant, g, *_static_case(g, 0.15, 0.3, "com"))
     calls = []
@@ -485,27 +485,31 @@ def test_controller_computes_the_law_once_for_both_outputs(plant):
     ctx.SetTime(0.5)
     np.testing.assert_array_equal(act.Eval(ctx), t0)  # recomputed, the same values
     assert len(calls) == 2
-    ctx.get_mutable_discrete_state_vector().SetFromVector(np.zeros(8))
-    np.testing.assert_array_equal(diag.Eval(ctx), d0)
+    ctrl.GetInputPort("foot_forces_prev_W").FixValue(ctx, np.zeros(4))
+    np.testing.assert_array_equal(diag.Eval(ctx), d0)  # no foot_forces_W: prev does not act
     assert len(calls) == 3
 
 
-def test_controller_update_keeps_the_last_two_force_samples(plant):
-    """The normal-force lookahead's discrete state is [previous sample (4), latest (4)] of the
-    foot_forces_W input: each periodic update shifts it by one sample."""
-    g = _cfg("completed")
-    assert g.controller.normal_force_lookahead > 0.0
-    ctrl, ctx = _controller(plant, g, *_static_case(g, 0.15, 0.3, "com"))
-    assert np.all(np.isnan(ctx.get_discrete_state_vector().CopyToVector()))
-    forces = ctrl.GetInputPort("foot_forces_W")
-    f1, f2 = np.array([1.0, 300.0, -2.0, 80.0]), np.array([3.0, 310.0, -4.0, 70.0])
-    forces.FixValue(ctx, f1)
-    x1 = ctrl.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector()
-    assert np.all(np.isnan(x1[:4])) and np.array_equal(x1[4:], f1)
-    ctx.get_mutable_discrete_state_vector().SetFromVector(x1)
-    forces.FixValue(ctx, f2)
-    x2 = ctrl.EvalUniquePeriodicDiscreteUpdate(ctx).get_vector(0).CopyToVector()
-    np.testing.assert_array_equal(x2, np.concatenate([f1, f2]))
+def test_the_walking_diagram_feeds_the_forces_one_step_earlier():
+    """The normal-force lookahead reads foot_forces_W and the same one plant step earlier: the
+    controller's foot_forces_prev_W at time t is the foot_forces_W it read at t - dt (a
+    compiled DiscreteTimeDelay; zeros before the first step)."""
+    from lipwalk_drake.diagram import build_diagram, make_simulator
+    from lipwalk_drake.scenario import load_scenario
+
+    built = build_diagram(load_scenario("paper_edes05", ["output.meshcat=false"]))
+    sim = make_simulator(built)
+    ctrl = built.systems["task_space_controller"]
+    now, prev = ctrl.GetInputPort("foot_forces_W"), ctrl.GetInputPort("foot_forces_prev_W")
+    dt = built.plant.time_step()
+    seen = []
+    for k in range(1, 60):
+        sim.AdvanceTo(k * dt)
+        c = ctrl.GetMyContextFromRoot(sim.get_context())
+        seen.append((now.Eval(c).copy(), prev.Eval(c).copy()))
+    assert any(np.any(f != 0.0) for f, _ in seen)
+    for (f_before, _), (_, p_now) in zip(seen[:-1], seen[1:], strict=True):
+        np.testing.assert_array_equal(p_now, f_before)
 
 
 def test_qp_feasibility_without_a_friction_limit(plant):

@@ -21,7 +21,8 @@ Argument layout (float64 / int64 vectors, so that one call passes everything):
   :data:`TGT_BLOCKS` (the order of :data:`lipwalk_drake.systems.ports.TASK_TARGET_BLOCKS`,
   checked by the controller at import);
 * ``forces`` (4): measured [right Fx, Fz, left Fx, Fz] [N] (``has_forces`` False: none);
-  ``hist`` (8): the controller's two-sample force history (used with ``F_FZ_RATE``);
+  ``prev`` (4): the measured forces one plant step earlier (NaN or absent: none; used with
+  ``F_FZ_RATE``);
 * ``prm`` (:data:`PRM_SIZE`): kp (4), kd (4), torque limit [N m], |Fx|/Fz limit (NaN: none),
   weight-transfer time [s], normal-force lookahead in ticks [-];
 * ``flags`` (:data:`FLAGS_SIZE`): the switches, indices ``F_*``.
@@ -203,7 +204,7 @@ def completed_law(
     tgt: np.ndarray,
     forces: np.ndarray,
     has_forces: bool,
-    hist: np.ndarray,
+    prev: np.ndarray,
     prm: np.ndarray,
     flags: np.ndarray,
     out: np.ndarray,
@@ -281,9 +282,9 @@ def completed_law(
     )
     fz_meas = forces[2 * stance + 1] if has_forces else np.inf
     if flags[F_FZ_RATE] != 0 and has_forces:
-        prev = hist[2 * stance + 1]
-        if prev == prev:  # not NaN (the first tick)
-            ahead = fz_meas + (fz_meas - prev) * prm[P_AHEAD]
+        fz_prev = prev[2 * stance + 1]
+        if fz_prev == fz_prev:  # not NaN (no earlier step)
+            ahead = fz_meas + (fz_meas - fz_prev) * prm[P_AHEAD]
             if ahead < fz_meas:
                 fz_meas = ahead
     lim, mu = prm[P_LIM], prm[P_MU]

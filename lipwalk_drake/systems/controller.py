@@ -33,7 +33,7 @@ of eq (30) is not enforced, and the task targets use the LIP's x_ddot = g x / y0
   not applied during the weight-transfer time after a touchdown, when the trailing foot still
   carries load the pinned model does not see;
 * ``normal_force_lookahead``: that Fz is also bounded by the measured normal force
-  extrapolated along its last change (a two-sample discrete state of the measured forces);
+  extrapolated along its change over the last plant step (input ``foot_forces_prev_W``);
 * ``transfer_qp`` (and ``feasibility = "qp"`` / ``"beta_qp"``): the whole task acceleration r
   is replaced by the feasible one nearest to the command in a weighted norm (tau and lambda are
   affine in r: a 4-variable QP, :func:`nearest_feasible`); ``"beta_qp"`` does so after the
@@ -43,10 +43,11 @@ of eq (30) is not enforced, and the task targets use the LIP's x_ddot = g x / y0
 * torques saturate at +-torque_limit in both modes.
 
 As a Drake system: the control law is computed once per context into the cache entry
-``control_law`` (prerequisites: the four input ports, the time and the discrete state it reads),
-whose value (:class:`ControlLawValue`) holds the torques and the diagnostics; the ``actuation``
-and ``diagnostics`` outputs both read it. The only state is Drake state (the two-sample force
-history, updated by a periodic event); nothing in the system object changes after __init__.
+``control_law`` (prerequisites: the five input ports and the time), whose value
+(:class:`ControlLawValue`) holds the torques and the diagnostics; the ``actuation`` and
+``diagnostics`` outputs both read it. The system has no state (the forces one step earlier
+come in on a port, from a compiled delay) and nothing in the system object changes after
+__init__.
 """
 
 from __future__ import annotations
@@ -55,7 +56,7 @@ import numpy as np
 from pydrake.common.value import AbstractValue
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
-from pydrake.systems.framework import BasicVector, Context, LeafSystem, ValueProducer
+from pydrake.systems.framework import Context, LeafSystem, ValueProducer
 
 from lipwalk_drake import model, planar
 from lipwalk_drake.control import law
@@ -133,6 +134,10 @@ class TaskSpaceController(LeafSystem):
             :class:`~lipwalk_drake.systems.ports.TaskTargets`.
         foot_forces_W (4): measured ground force on [right Fx, Fz, left Fx, Fz] [N], world
             (optional; bounds the friction cone of the swing scaling).
+        foot_forces_prev_W (4): the same one plant step earlier (optional; the normal-force
+            lookahead extrapolates along the change since then; zeros before the first step:
+            :func:`lipwalk_drake.systems.walking.connect_walking_systems` feeds it from a
+            compiled ``DiscreteTimeDelay`` of ``foot_forces_W``).
     Output ports:
         actuation (4): joint torques [N m] in plant actuation order (right_hip, right_knee,
             left_hip, left_knee), saturated at +-torque_limit.
@@ -146,7 +151,8 @@ class TaskSpaceController(LeafSystem):
             targets, its mu_plan the friction the swing scaling counts on.
         weight_transfer: the weight-transfer time after a touchdown [s] (swing.weight_transfer),
             in which the pinned model's friction and torque predictions are not used.
-        time_step: the update period [s] of the normal-force history (0: no history).
+        time_step: the plant's step [s], the interval of ``foot_forces_prev_W`` (0: no
+            normal-force lookahead).
     """
 
     def __init__(
@@ -172,22 +178,19 @@ class TaskSpaceController(LeafSystem):
         self._plan_in = self.DeclareVectorInputPort("planner_state", PLAN_STATE_SIZE)
         self._tgt_in = self.DeclareVectorInputPort("targets", TASK_TARGETS_SIZE)
         self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
+        self._prev_in = self.DeclareVectorInputPort("foot_forces_prev_W", 4)
         # What the control law reads: the inputs, the time (the weight-transfer window) and,
-        # with the normal-force lookahead, the discrete state.
+        # with the normal-force lookahead, the forces one step earlier.
         deps = {
             self._state_in.ticket(),
             self._plan_in.ticket(),
             self._tgt_in.ticket(),
             self._forces_in.ticket(),
+            self._prev_in.ticket(),
             self.time_ticket(),
         }
         self._fz_rate = cfg.normal_force_lookahead > 0.0 and time_step > 0.0
-        if self._fz_rate:
-            # [forces one tick ago (4), forces now (4)], for the normal force's rate of change.
-            self._dt = time_step
-            self._fxd = self.DeclareDiscreteState(BasicVector(np.full(8, np.nan)))
-            self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._store_forces)
-            deps.add(self.xd_ticket())
+        self._dt = time_step
         # The compiled law's settings (control.law's prm and flags layouts), constant.
         prm = np.zeros(law.PRM_SIZE)
         prm[law.P_KP : law.P_KP + 4] = cfg.kp
@@ -214,7 +217,7 @@ class TaskSpaceController(LeafSystem):
         flags[law.F_TORQUE] = cfg.torque_scaling
         flags[law.F_ORDER : law.F_ORDER + 4] = _ACTUATOR_ORDER
         self._flags = flags
-        self._no_forces, self._no_hist = np.zeros(4), np.full(8, np.nan)  # read-only stand-ins
+        self._no_forces, self._no_prev = np.zeros(4), np.full(4, np.nan)  # read-only stand-ins
         scratch_plant = plant if cfg.mode == "paper" else None  # Drake scratch: paper only
         self._law = self.DeclareCacheEntry(
             "control_law",
@@ -289,7 +292,11 @@ class TaskSpaceController(LeafSystem):
         stance = int(plan[_STANCE])
         has_forces = self._forces_in.HasValue(context)
         forces = self._forces_in.Eval(context) if has_forces else self._no_forces
-        hist = context.get_discrete_state_vector().value() if self._fz_rate else self._no_hist
+        prev = (
+            self._prev_in.Eval(context)
+            if self._fz_rate and self._prev_in.HasValue(context)
+            else self._no_prev
+        )
         code = law.completed_law(
             x,
             stance,
@@ -299,7 +306,7 @@ class TaskSpaceController(LeafSystem):
             self._tgt_in.Eval(context),
             forces,
             has_forces,
-            hist,
+            prev,
             self._prm,
             self._flags,
             out,
@@ -391,13 +398,6 @@ class TaskSpaceController(LeafSystem):
         tau = t.M @ qdd + t.Cv + t.G
         lam = dyn.ground_force(t, qdd)
         return tau[:4], (1.0, lam[0], lam[1], tau[UNACTUATED])
-
-    def _store_forces(self, context: Context, discrete) -> None:
-        x = context.get_discrete_state(0).value()
-        new = np.empty(8)
-        new[0:4] = x[4:8]
-        new[4:8] = self._forces_in.Eval(context)
-        discrete.set_value(0, new)
 
     def _calc_law(self, context: Context, value: AbstractValue) -> None:
         """The ``control_law`` cache entry: torques (saturated, actuation order) and diagnostics."""

@@ -2,8 +2,8 @@
 
 plant_state, foot_forces_W -> lip_planner -> planner_state
 plant_state, planner_state -> swing_trajectory -> targets (task targets, landing guard)
-plant_state, planner_state, targets, foot_forces_W -> task_space_controller
-    -> actuation -> plant
+plant_state, planner_state, targets, foot_forces_W (and the same one step earlier, through a
+    compiled delay) -> task_space_controller -> actuation -> plant
 """
 
 from __future__ import annotations
@@ -11,6 +11,7 @@ from __future__ import annotations
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
+from pydrake.systems.primitives import DiscreteTimeDelay
 
 from lipwalk_drake import model
 from lipwalk_drake.dynamics import check_closed_form
@@ -74,6 +75,14 @@ def connect_walking_systems(
     builder.Connect(planner.GetOutputPort("planner_state"), swing.GetInputPort("planner_state"))
     builder.Connect(state, ctrl.GetInputPort("plant_state"))
     builder.Connect(foot_forces_port, ctrl.GetInputPort("foot_forces_W"))
+    if plant.time_step() > 0.0:
+        # The forces one plant step earlier, for the normal-force lookahead: a compiled delay
+        # (its output at t is its input at t - dt; zeros before the first step).
+        delay = builder.AddNamedSystem(
+            "foot_forces_delay", DiscreteTimeDelay(plant.time_step(), 1, 4)
+        )
+        builder.Connect(foot_forces_port, delay.get_input_port())
+        builder.Connect(delay.get_output_port(), ctrl.GetInputPort("foot_forces_prev_W"))
     builder.Connect(planner.GetOutputPort("planner_state"), ctrl.GetInputPort("planner_state"))
     builder.Connect(swing.GetOutputPort("targets"), ctrl.GetInputPort("targets"))
     builder.Connect(ctrl.GetOutputPort("actuation"), plant.get_actuation_input_port())
