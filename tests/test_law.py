@@ -178,3 +178,16 @@ def test_the_normal_force_lookahead_bounds_fz_along_its_last_change():
         prev = np.array([5.0, fz_prev, 0.0, 0.0])
         law.completed_law(x, 0, -1.0, 0.0, 1.0, tgt, forces, True, prev, prm, flags, out)
         assert out[law.O_FZ] == bound
+
+
+def test_warm_up_compiles_what_the_controller_calls():
+    """law.warm_up (called when the walking diagram is built) compiles the argument types the
+    controller passes: a run adds no signature (no second compilation inside the first step)."""
+    from lipwalk_drake.scenario import load_scenario
+    from lipwalk_drake.simulate import run
+
+    law.warm_up()
+    before = set(law.completed_law.signatures), set(planar.com_momentum_x.signatures)
+    run(load_scenario("paper_edes05", ["output.meshcat=false", "duration=0.05"]), progress=False)
+    after = set(law.completed_law.signatures), set(planar.com_momentum_x.signatures)
+    assert after == before

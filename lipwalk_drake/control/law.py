@@ -357,3 +357,28 @@ def completed_law(
         tau[_UNACT],
     )
     return DONE
+
+
+def warm_up() -> float:
+    """Compile the law and the closed-form kernels for the argument types the walking systems
+    pass (or load them from numba's cache beside the sources), so that it happens when the
+    diagram is built and not inside the first simulated step. Returns the time taken [s]
+    (~12 s on the first run of a checkout, ~0.1 s from the cache)."""
+    import time
+
+    from lipwalk_drake import model
+    from lipwalk_drake.planar import com_momentum_x
+
+    t0 = time.perf_counter()
+    x = np.zeros(2 * model.NQ)
+    x[: model.NQ] = model.table2_positions()
+    prm = np.zeros(PRM_SIZE)
+    prm[P_LIM] = 1.0
+    flags = np.zeros(FLAGS_SIZE, dtype=np.int64)
+    flags[F_ORDER : F_ORDER + 4] = (1, 0, 2, 3)
+    out = np.zeros(OUT_SIZE)
+    forces = np.zeros(4)
+    completed_law(x, 0, -1.0, 0.0, 0.0, np.zeros(26), forces, True, forces, prm, flags, out)
+    terms_tuple(x, 0)
+    com_momentum_x(x, 0.0, 0.0)
+    return time.perf_counter() - t0

@@ -8,12 +8,15 @@ plant_state, planner_state, targets, foot_forces_W (and the same one step earlie
 
 from __future__ import annotations
 
+import sys
+
 import numpy as np
 from pydrake.multibody.plant import MultibodyPlant
 from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import DiscreteTimeDelay
 
 from lipwalk_drake import model
+from lipwalk_drake.control import law
 from lipwalk_drake.dynamics import check_closed_form
 from lipwalk_drake.scenario import walking_config_of
 from lipwalk_drake.systems.controller import TaskSpaceController
@@ -42,6 +45,13 @@ def add_walking_controller(
     with controller.mode = "paper"). Returns the systems by name.
     """
     check_closed_form(plant)  # the systems compute with lipwalk_drake.planar's closed form
+    secs = law.warm_up()  # compiled now, not inside the first step
+    if secs > 2.0:
+        print(
+            f"lipwalk: compiled the control law in {secs:.1f} s (first run of this checkout; "
+            "numba caches it for the next runs)",
+            file=sys.stderr,
+        )
     cfg = walking_config_of(scenario)
     dt = plant.time_step() if plant.time_step() > 0 else scenario.plant.time_step
     q0 = initial_positions(scenario)
