@@ -1,9 +1,9 @@
-"""Closed-form pinned-stance dynamics of the Table 1 biped in Python floats (no Drake, no numpy).
+"""Closed-form pinned-stance dynamics of the Table 1 biped, compiled with numba (no Drake).
 
 The same quantities as :class:`lipwalk_drake.dynamics.PinnedStanceDynamics` (which computes them
 through Drake's ``MultibodyPlant`` and is the reference they are tested against,
 ``tests/test_planar.py``), written for the controller's tick: a 5-link planar chain has few
-enough terms that scalar Python arithmetic is several times cheaper than the ~15 Drake and
+enough terms to write out, and compiled scalar arithmetic is far cheaper than the ~15 Drake and
 ~60 numpy calls the general route costs (``benchmarks/controller_cost.py``).
 
 Coordinates. Paper order ``q_e = [theta_1r, theta_2r, theta_2l, theta_1l, theta]`` (right knee,

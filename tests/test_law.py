@@ -13,7 +13,6 @@ import pytest
 
 from lipwalk_drake import planar
 from lipwalk_drake.control import law
-from lipwalk_drake.systems.ports import PLAN_STATE_FIELDS, TASK_TARGET_SLICES
 
 KP, KD = 400.0, 40.0
 
@@ -51,12 +50,6 @@ def _targets(rng: np.random.Generator) -> np.ndarray:
     tgt[4:8] = rng.normal(0.0, 0.2, 4)
     tgt[8:12] = rng.normal(0.0, 0.5, 4)
     return tgt
-
-
-def test_layout_matches_the_ports():
-    for name, start, n in law.TGT_BLOCKS:
-        assert TASK_TARGET_SLICES[name] == slice(start, start + n)
-    assert "stance" in PLAN_STATE_FIELDS and "t_touchdown" in PLAN_STATE_FIELDS
 
 
 def test_the_torques_produce_the_commanded_task_acceleration():

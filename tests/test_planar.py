@@ -10,7 +10,7 @@ from pydrake.multibody.plant import MultibodyPlant
 from pydrake.multibody.tree import JacobianWrtVariable
 
 from lipwalk_drake import model, planar
-from lipwalk_drake.control.small_linalg import chol4, chol_solve, null_vector5
+from lipwalk_drake.control.small_linalg import chol4_factor, null5, solve4
 from lipwalk_drake.dynamics import PinnedStanceDynamics
 
 #: Drake and the closed form agree to rounding: relative to the size of each quantity.
@@ -74,20 +74,21 @@ def test_float_linear_algebra_matches_numpy():
     for _ in range(50):
         J = rng.normal(size=(4, 5))
         r = rng.normal(size=4)
-        x = chol_solve(chol4(J.tolist()), r.tolist())
+        ok, chol = chol4_factor(J)
+        assert ok
+        x = solve4(chol, *r.tolist())
         np.testing.assert_allclose(x, np.linalg.solve(J @ J.T, r), rtol=1e-9, atol=1e-12)
-        n = np.array(null_vector5(J.tolist()))
+        n = np.array(null5(J))
         assert np.linalg.norm(J @ n) <= 1e-12 * np.linalg.norm(n) * np.linalg.norm(J)
         # the cofactor vector's scale: |n| = sqrt(det(J J^T)) (Cauchy-Binet)
         np.testing.assert_allclose(np.linalg.norm(n), np.sqrt(np.linalg.det(J @ J.T)), rtol=1e-9)
 
 
-def test_a_singular_task_jacobian_is_an_error_not_a_number():
+def test_a_singular_task_jacobian_has_no_cholesky_factor():
     J = [[1.0, 0.0, 0.0, 0.0, 0.0], [2.0, 0.0, 0.0, 0.0, 0.0], [0.0, 0.0, 1.0, 0.0, 0.0]]
     J.append([0.0, 0.0, 0.0, 1.0, 0.0])
-    assert chol4(J) is None
-    with pytest.raises(np.linalg.LinAlgError, match="singular"):
-        chol_solve(chol4(J), [1.0, 0.0, 0.0, 0.0])
+    ok, _ = chol4_factor(np.array(J))
+    assert not ok  # the law then raises LinAlgError (tests/test_law.py)
 
 
 def test_com_and_momentum_equal_drakes(plant):

@@ -12,8 +12,9 @@ ticks, numpy) stays in Python: the law then returns the task Jacobian and the co
 to make feasible.
 
 Compiled without fast-math (IEEE operations in the order written, libm's sin and cos): the
-values are those of the same expressions evaluated in Python floats, bit for bit (tested
-against the Python reference in ``tests/test_law.py``).
+values are those of the same expressions evaluated in Python floats, bit for bit (checked on
+whole logs by ``benchmarks/log_identity.py``); ``tests/test_law.py`` checks the law against the
+physics it must satisfy.
 
 Argument layout (float64 / int64 vectors, so that one call passes everything):
 
@@ -35,11 +36,14 @@ caller does with it (``DONE`` or one of the ``QP_*`` codes).
 
 from __future__ import annotations
 
+import time
+
 import numba
 import numpy as np
 
+from lipwalk_drake import model
 from lipwalk_drake.control.small_linalg import beta_limit, chol4_factor, dot5, null5, solve4
-from lipwalk_drake.planar import terms_tuple
+from lipwalk_drake.planar import com_momentum_x, terms_tuple
 
 #: Offsets of the target blocks in ``tgt``: P_des, Pdot_des, Pddot_des, dP_dx, d2P_dx2 (4
 #: each), landing_guard, swing_dt, swing_dt2 (2 each).
@@ -364,11 +368,6 @@ def warm_up() -> float:
     pass (or load them from numba's cache beside the sources), so that it happens when the
     diagram is built and not inside the first simulated step. Returns the time taken [s]
     (~12 s on the first run of a checkout, ~0.1 s from the cache)."""
-    import time
-
-    from lipwalk_drake import model
-    from lipwalk_drake.planar import com_momentum_x
-
     t0 = time.perf_counter()
     x = np.zeros(2 * model.NQ)
     x[: model.NQ] = model.table2_positions()

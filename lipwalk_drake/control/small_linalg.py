@@ -1,10 +1,10 @@
-"""Small dense linear algebra of the controller's tick, in Python floats where that is cheaper.
+"""Small dense linear algebra of the controller's tick: compiled kernels, and the QP in numpy.
 
 At the controller's sizes (a 4 x 5 task Jacobian, a 4 x 4 J J^T) each numpy call costs more in
 overhead than the arithmetic: the kernels here are compiled (numba, no fast-math: the IEEE
 operations in the order written) and called from the compiled control law
-(:mod:`lipwalk_drake.control.law`); :func:`chol4`, :func:`chol_solve` and
-:func:`null_vector5` are their Python entry points. The one numpy routine,
+(:mod:`lipwalk_drake.control.law`; numba functions are callable from Python too). The one
+numpy routine,
 :func:`nearest_feasible`, runs only on the rare ticks that need the QP.
 """
 
@@ -125,29 +125,6 @@ def null5(J: np.ndarray) -> tuple:
         -(a01 * b24 - a02 * b14 + a04 * b12 + a12 * b04 - a14 * b02 + a24 * b01),
         a01 * b23 - a02 * b13 + a03 * b12 + a12 * b03 - a13 * b02 + a23 * b01,
     )
-
-
-def chol4(J) -> tuple | None:
-    """Cholesky factor of A = J J^T (J: 4 rows of 5, full row rank), lower triangle by rows,
-    or None when A is not numerically positive definite (J singular): :func:`chol4_factor`."""
-    ok, factor = chol4_factor(np.asarray(J, dtype=float))
-    return factor if ok else None
-
-
-def chol_solve(chol: tuple | None, r) -> list[float]:
-    """x with (J J^T) x = r from :func:`chol4`'s factor (:func:`solve4`).
-
-    Raises:
-        numpy.linalg.LinAlgError: when J J^T is singular (a task-space singularity).
-    """
-    if chol is None:
-        raise np.linalg.LinAlgError("J J^T is singular: the task Jacobian lost rank")
-    return list(solve4(chol, float(r[0]), float(r[1]), float(r[2]), float(r[3])))
-
-
-def null_vector5(J) -> list[float]:
-    """Null vector of a rank-4 4 x 5 matrix (rows of 5): :func:`null5`."""
-    return list(null5(np.asarray(J, dtype=float)))
 
 
 def nearest_feasible(A: np.ndarray, b: np.ndarray, w: np.ndarray) -> np.ndarray | None:

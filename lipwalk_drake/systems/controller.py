@@ -3,9 +3,9 @@
 Both modes use the pinned-stance dynamics in the paper's coordinates q_e and never form the
 inverse of an inertia matrix (only the 4x4 J J^T of the pseudo-inverse of eq 32 is solved):
 mode "paper" through Drake (:mod:`lipwalk_drake.dynamics`), mode "completed" from the same
-terms in closed form (:mod:`lipwalk_drake.planar`, equal to Drake's to rounding, tested), in
-Python floats with the small linear algebra of :mod:`lipwalk_drake.control.small_linalg`: at
-these sizes that is a third of the cost of ~15 Drake queries and ~60 numpy calls a tick.
+terms in closed form (:mod:`lipwalk_drake.planar`, equal to Drake's to rounding, tested), as
+one call of the compiled law :func:`lipwalk_drake.control.law.completed_law` a tick (numba; the
+rare QP ticks in numpy, :meth:`TaskSpaceController._qp`).
 
 ``mode = "paper"`` -- eq (36) as written::
 
@@ -60,7 +60,7 @@ from pydrake.systems.framework import Context, LeafSystem, ValueProducer
 
 from lipwalk_drake import model, planar
 from lipwalk_drake.control import law
-from lipwalk_drake.control.small_linalg import nearest_feasible, null_vector5
+from lipwalk_drake.control.small_linalg import nearest_feasible, null5
 from lipwalk_drake.control_config import ControllerConfig
 from lipwalk_drake.dynamics import PAPER_TO_ACTUATOR, UNACTUATED, PinnedStanceDynamics, PinnedTerms
 from lipwalk_drake.lip import LipModel
@@ -337,7 +337,7 @@ class TaskSpaceController(LeafSystem):
         R = np.linalg.solve(A, np.column_stack((cmd, np.eye(4))))
         Q = Jn.T @ R  # (5, 5): qdd of cmd, then of each unit direction
         if cfg.null_space:
-            n = np.array(null_vector5(J))
+            n = np.array(null5(Jn))
             M5 = M[UNACTUATED]
             corr = (M5 @ Q) / (M5 @ n)
             corr[0] += h[UNACTUATED] / (M5 @ n)

@@ -23,7 +23,7 @@ re-timed phase.
 As a Drake system: the state is the one discrete vector, changed only by the periodic update
 event; the outputs are functions of it and the inputs. With the COM as LIP point the update and
 ``orbit_energy`` take the COM and the angular momentum from the closed form
-:func:`lipwalk_drake.planar.com_momentum` (Python floats, no plant context); nothing in the
+:func:`lipwalk_drake.planar.com_momentum_x` (compiled, no plant context); nothing in the
 system object changes after __init__.
 
 Settings: the scenario's :class:`~lipwalk_drake.control_config.PlannerConfig` and

@@ -46,7 +46,7 @@ def add_walking_controller(
     """
     check_closed_form(plant)  # the systems compute with lipwalk_drake.planar's closed form
     secs = law.warm_up()  # compiled now, not inside the first step
-    if secs > 2.0:
+    if secs > 2.0:  # a compile (~12 s), not a load from numba's cache (~1 s)
         print(
             f"lipwalk: compiled the control law in {secs:.1f} s (first run of this checkout; "
             "numba caches it for the next runs)",
