@@ -1,7 +1,7 @@
 """Speed and memory benchmark: ``make bench`` (prints a table; its last line is the ratio).
 
 Measured in one process, interleaved and repeated:
-  * the default scenario's closed loop (Python planner, swing source, controller), 8 s;
+  * the default scenario's closed loop (planner, swing source, controller), 8 s;
   * the same plant from the same state driven by Drake's compiled joint PD, 8 s: the plant and
     the PD alone (``diagram.build_bare_plant``: no Python system, no logger) -- the reference of
     the ratio -- and, for information, the same inside this project's diagram (mode "hold": with

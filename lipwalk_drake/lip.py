@@ -6,7 +6,9 @@ orbit energies J/kg (i.e. m^2/s^2, energy per unit mass). ``g`` is the gravitati
 acceleration in m/s^2.
 
 Scalar functions use :mod:`math` (they run in a 1 kHz control loop); only :func:`lip_state`
-and :func:`simulate_steps` return numpy arrays.
+and :func:`simulate_steps` return numpy arrays. :func:`time_to_reach` and :func:`reach_distance`
+are compiled (numba, no fast-math: the same IEEE arithmetic) so that the planner's compiled
+update (:mod:`lipwalk_drake.control.planner_law`) calls these very functions.
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from __future__ import annotations
 import dataclasses as dc
 import math
 
+import numba
 import numpy as np
 
 GRAVITY = 9.81
@@ -163,6 +166,7 @@ def transit_time(
     return tc * math.log(num / den)
 
 
+@numba.njit(cache=True)
 def reach_distance(t: float, v0: float, a_max: float) -> float:
     """Farthest distance [m] ahead a point at velocity ``v0`` [m/s] can cover and be at rest
     within ``t`` [s], its acceleration bounded by ``a_max`` [m/s^2]: full acceleration for
@@ -175,6 +179,7 @@ def reach_distance(t: float, v0: float, a_max: float) -> float:
     return v0 * t1 + 0.5 * a_max * t1 * t1 + 0.5 * v1 * v1 / a_max
 
 
+@numba.njit(cache=True)
 def time_to_reach(x0: float, xdot0: float, x1: float, y0: float, g: float = GRAVITY) -> float:
     """Time [s] until the LIP from (x0 [m], xdot0 [m/s]) first reaches x1 > x0 [m] (closed
     form of eq 2: x(t) = A e^(t/Tc) + B e^(-t/Tc), A, B = (x0 +- Tc xdot0) / 2); inf if it
@@ -202,6 +207,19 @@ def lip_state(
     tau = np.asarray(t, dtype=float) / tc
     c = np.cosh(tau)
     s = np.sinh(tau)
+    return x0 * c + tc * xdot0 * s, (x0 / tc) * s + xdot0 * c
+
+
+def lip_state_at(
+    x0: float, xdot0: float, t: float, y0: float, g: float = GRAVITY
+) -> tuple[float, float]:
+    """:func:`lip_state` at one time ``t`` [s], in Python floats with libm's cosh and sinh
+    (numpy's differ from them in the last bit for about a third of the arguments; the
+    planner's compiled update, control.planner_law, computes with libm's). Returns (x [m],
+    xdot [m/s])."""
+    tc = math.sqrt(y0 / g)
+    u = t / tc
+    c, s = math.cosh(u), math.sinh(u)
     return x0 * c + tc * xdot0 * s, (x0 / tc) * s + xdot0 * c
 
 
@@ -347,6 +365,6 @@ def catch_foothold(
     ``e_catch`` and, if positive, a further catch step follows.
     Returns (foothold x in the stance-foot frame, L_b) [m].
     """
-    x_t, xd_t = (float(a) for a in lip_state(x, xdot, max(tau, 0.0), y0, g))
+    x_t, xd_t = lip_state_at(x, xdot, max(tau, 0.0), y0, g)
     l_b = min(math.sqrt(y0 / g) * math.sqrt(xd_t * xd_t - 2.0 * e_catch), l_max)
     return x_t - l_b, l_b

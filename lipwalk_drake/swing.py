@@ -9,6 +9,12 @@ X (the step trigger, eq 11). Symbols: ``L_prev`` = L'_des (m), ``L_des`` (m, eq 
 Shape functions return (x, dx/dxh, d2x/dxh2, y, dy/dxh, d2y/dxh2) -- derivatives with
 respect to x_hip (dimensionless and 1/m); :func:`swing_target` converts them to time
 derivatives with the chain rule.
+
+The curves the walking systems evaluate every tick (:func:`swing_paper`,
+:func:`swing_smooth_from`, :func:`landing_guard`, :func:`quintic`, :func:`catch_swing`) are
+compiled (numba, no fast-math: the same IEEE arithmetic as in Python floats, libm's sin and cos),
+so that the swing source's compiled targets (:mod:`lipwalk_drake.control.swing_law`) call these
+very functions; from Python they are called as before.
 """
 
 from __future__ import annotations
@@ -16,6 +22,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass
 from typing import Literal, NamedTuple
+
+import numba
 
 #: Peak of |d^2 b / ds^2| of the horizontal swing profile b(s) = 3 s^2 - 2 s^3 (eqs 27/28 and the
 #: smooth curve alike): 6, at lift-off and at landing. A swing of travel D [m] in T [s] asks its
@@ -61,6 +69,7 @@ def posture_target(H: float) -> PostureTarget:
     return PostureTarget(0.0, 0.0, 0.0, H, 0.0, 0.0)
 
 
+@numba.njit(cache=True)
 def swing_paper(
     x_hip: float, L_prev: float, L_des: float, X: float, h: float
 ) -> tuple[float, float, float, float, float, float]:
@@ -147,6 +156,7 @@ def swing_smooth(
     )
 
 
+@numba.njit(cache=True)
 def swing_smooth_from(
     x: float,
     x_start: float,
@@ -237,6 +247,7 @@ def swing_target(
     )
 
 
+@numba.njit(cache=True)
 def quintic(p0: float, v0: float, p1: float, v1: float, s: float) -> tuple[float, float, float]:
     """Quintic p(s) on s in [0, 1] with p(0) = p0, p'(0) = v0, p(1) = p1, p'(1) = v1 and
     p''(0) = p''(1) = 0 (the minimum-jerk curve for v0 = v1 = 0). Returns (p, p', p'') in the
@@ -252,6 +263,7 @@ def quintic(p0: float, v0: float, p1: float, v1: float, s: float) -> tuple[float
     )
 
 
+@numba.njit(cache=True)
 def catch_swing(
     t: float,
     T: float,
@@ -286,3 +298,27 @@ def catch_swing(
     y2 += bump * 2.0 * (1.0 - 6.0 * sg + 6.0 * sg * sg)
     it = 1.0 / T
     return x, x1 * it, x2 * it * it, y, y1 * it, y2 * it * it
+
+
+@numba.njit(cache=True)
+def landing_guard(
+    x_sw: float, xs0: float, xe: float, height: float, start: float
+) -> tuple[float, float]:
+    """Least swing-foot height [m] and its slope d/dx_sw at horizontal position x_sw [m].
+
+    The foot may not come below ``height`` (1 - sigma)/(1 - start) while its own horizontal
+    progress sigma = (x_sw - xs0)/(xe - xs0) is in [start, 1) (``height`` before ``start``),
+    so a foot that lags behind its horizontal target lands only when it gets there, with little
+    horizontal speed, instead of scuffing down short of it. (The swing source applies it only
+    until the LIP point reaches the trigger: past it the foot must land wherever it is.)
+    """
+    span = xe - xs0
+    if span <= 1e-6:
+        return 0.0, 0.0
+    sigma = (x_sw - xs0) / span
+    if sigma >= 1.0:
+        return 0.0, 0.0
+    if sigma <= start:
+        return height, 0.0
+    k = height / ((1.0 - start) * span)
+    return height * (1.0 - sigma) / (1.0 - start), -k

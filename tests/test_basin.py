@@ -415,6 +415,18 @@ def test_a_row_appended_after_a_cut_line_replaces_it(tmp_path):
     assert path.read_text() == "a,b,c\n1,2.5,x\n4,0.25,y\n6,1.0,w\n"
 
 
+def test_a_numpy_float_is_written_as_a_number_that_reads_back():
+    """analysis.table.fmt: a numpy float64 (a float subclass whose repr under numpy 2 is
+    "np.float64(...)") is written as the plain number, so the CSV reads back as floats (a
+    basin run once wrote "np.float64(-0.43...)" and could not read its own table)."""
+    from lipwalk_drake.analysis.table import fmt
+
+    value = np.float64(-0.431085703474011)
+    assert fmt(value) == "-0.431085703474011"
+    assert float(fmt(value)) == value
+    assert fmt(np.float64("nan")) == "nan"
+
+
 def test_an_interrupted_atomic_rewrite_leaves_the_old_file_and_no_temporary(tmp_path, monkeypatch):
     """files.write_atomic (under table.write_csv): interrupted at the rename, the file is the
     old one, whole, and the temporary file is removed."""

@@ -353,15 +353,19 @@ def test_swing_source_smooth_curve_at_half_phase_and_the_weight_transfer(plant):
     assert (r2.P_des_x_swing, r2.P_des_y_swing) == (xs0, ys0) and not np.any(moving)
 
 
-def test_swing_source_computes_once_per_context(plant):
-    """The three outputs read one cache entry: one computation per change of an input (or of
-    the time, which the weight-transfer window reads)."""
+def test_swing_source_computes_once_per_context(plant, monkeypatch):
+    """The three outputs read one cache entry: one computation (one call of the compiled
+    kernel) per change of an input (or of the time, which the weight-transfer window reads)."""
+    from lipwalk_drake.control import swing_law
+
     g = _cfg("completed")
     s = _plan_state(g, stance=0, foot_x_W=-0.1, foot_z_W=0.0)
     src, ctx = _swing(plant, g, s, _q(0.0, 0.78, 0.1, -0.1), np.zeros(7))
     calls = []
-    real = src._targets
-    src._targets = lambda c, *a: calls.append(c.get_time()) or real(c, *a)
+    real = swing_law.swing_targets
+    monkeypatch.setattr(
+        swing_law, "swing_targets", lambda xs, p, t, *a: calls.append(t) or real(xs, p, t, *a)
+    )
     for name in ("task_targets", "targets", "landing_guard", "targets"):
         src.GetOutputPort(name).Eval(ctx)
     assert len(calls) == 1

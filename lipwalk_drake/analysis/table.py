@@ -22,11 +22,12 @@ __all__ = ["append_csv", "fmt", "read_table", "row_key", "write_csv"]
 
 
 def fmt(value: object) -> str:
-    """A cell's text: floats as ``repr`` (NaN ``nan``), booleans 0/1, anything else ``str``."""
+    """A cell's text: floats as ``repr`` of the Python float (NaN ``nan``; a numpy float64 too,
+    whose own repr under numpy 2 is ``np.float64(...)``), booleans 0/1, anything else ``str``."""
     if isinstance(value, bool):
         return str(int(value))
     if isinstance(value, float):
-        return "nan" if math.isnan(value) else repr(value)
+        return "nan" if math.isnan(value) else repr(float(value))
     return str(value)
 
 

@@ -21,10 +21,11 @@ while the swing foot lags more than ``retime_lag`` behind the curve, and a touch
 re-timed phase.
 
 As a Drake system: the state is the one discrete vector, changed only by the periodic update
-event; the outputs are functions of it and the inputs. With the COM as LIP point the update and
-``orbit_energy`` take the COM and the angular momentum from the closed form
-:func:`lipwalk_drake.planar.com_momentum_x` (compiled, no plant context); nothing in the
-system object changes after __init__.
+event, which is one call of the compiled kernel
+:func:`lipwalk_drake.control.planner_law.planner_update` (numba, the same arithmetic as these
+steps in Python floats; with the COM as LIP point it takes the COM and the angular momentum from
+the closed form :func:`lipwalk_drake.planar.com_momentum_x`, no plant context); the outputs are
+functions of the state and the inputs. Nothing in the system object changes after __init__.
 
 Settings: the scenario's :class:`~lipwalk_drake.control_config.PlannerConfig` and
 :class:`~lipwalk_drake.control_config.SwingConfig` as the planner honours them (the weight
@@ -47,9 +48,13 @@ from pydrake.systems.framework import (
 )
 
 from lipwalk_drake import lip, model, planar
+from lipwalk_drake.control import planner_law
 from lipwalk_drake.control_config import PlannerConfig, SwingConfig
 from lipwalk_drake.lip import LipModel, plan_step
-from lipwalk_drake.systems.ports import PLAN_STATE_SIZE, PlanState
+from lipwalk_drake.systems.ports import PLAN_STATE_FIELDS, PLAN_STATE_SIZE, PlanState
+
+if planner_law.STATE_FIELDS != PLAN_STATE_FIELDS:
+    raise RuntimeError("control.planner_law.STATE_FIELDS differs from ports.PLAN_STATE_FIELDS")
 
 
 class LipState:
@@ -62,6 +67,11 @@ class LipState:
     def __init__(self, plant: MultibodyPlant, lip_model: LipModel) -> None:
         self._lip = lip_model
         self._mass = plant.CalcTotalMass(plant.CreateDefaultContext())
+
+    @property
+    def mass(self) -> float:
+        """The plant's total mass [kg]."""
+        return self._mass
 
     def __call__(self, q, v, foot_x: float, foot_z: float) -> tuple[float, float]:
         """(x, xdot) of the LIP point in S [m, m/s] about the foot point (foot_x, foot_z) [m,
@@ -83,22 +93,6 @@ class LipState:
             return float(xs[model.Q_X]) - foot_x, float(xs[model.NQ + model.Q_X]), math.nan
         cx, _, cvx, _, ly = planar.com_momentum_x(xs, float(foot_x), float(foot_z))
         return cx - foot_x, ly / (self._mass * self._lip.z0), cvx
-
-
-def _swing_foot_S(s: PlanState, q: np.ndarray, v: np.ndarray) -> tuple[float, float, float, float]:
-    """The swing foot point's (x, y) [m] and (xdot, ydot) [m/s] in S (about planner state
-    ``s``'s stance foot) at plant positions ``q`` and velocities ``v``; the velocity by a
-    directional difference of the closed-form kinematics along qdot = v."""
-    st = int(s.stance)
-    h = 1e-6
-    feet = model.foot_points(q)
-    feet_h = model.foot_points(q + h * v)
-    return (
-        feet[1 - st, 0] - s.foot_x_W,
-        feet[1 - st, 1] - s.foot_z_W,
-        (feet_h[1 - st, 0] - feet[1 - st, 0]) / h,
-        (feet_h[1 - st, 1] - feet[1 - st, 1]) / h,
-    )
 
 
 def trigger_min(planner: PlannerConfig) -> float | None:
@@ -132,6 +126,61 @@ def initial_state(q0: np.ndarray, planner: PlannerConfig, lip_model: LipModel) -
     s.swing_lag = 0.0
     s.swing_rate = 1.0
     return out
+
+
+def _kernel_settings(
+    planner: PlannerConfig,
+    swing: SwingConfig,
+    lip_model: LipModel,
+    mass: float,
+    time_step: float,
+    swing_accel: float | None,
+) -> np.ndarray:
+    """The compiled update's settings vector (:data:`planner_law.PRM_SIZE`; NaN: off)."""
+    k = planner_law
+    nan = math.nan
+
+    def opt(value: float | None) -> float:
+        return nan if value is None else float(value)
+
+    prm = np.full(k.PRM_SIZE, nan)
+    tm = trigger_min(planner)
+    values = {
+        k.P_COM: lip_model.point == "com",
+        k.P_Z0: lip_model.z0,
+        k.P_X: lip_model.X,
+        k.P_LO: lip_model.lo,
+        k.P_HI: lip_model.hi,
+        k.P_G: lip_model.g,
+        k.P_MASS: mass,
+        k.P_TRIGGER_MIN: opt(tm),
+        k.P_SWING_ACCEL: opt(swing_accel),
+        k.P_DT: time_step,
+        k.P_SWITCH_POSITION: planner.switch == "position",
+        k.P_TD_MIN_RATIO: planner.touchdown_min_ratio,
+        k.P_TD_FORCE: planner.touchdown_force,
+        k.P_CATCH_TIME: planner.catch_time,
+        k.P_CATCH_ENERGY: planner.catch_energy,
+        k.P_FREEZE: opt(planner.freeze_phase),
+        k.P_TRIGGER_MIN_TIME: opt(planner.trigger_min_time),
+        k.P_REPLAN_ENERGY: planner.replan_energy,
+        k.P_REACHABLE: planner.reachable_replan,
+        k.P_MEASURED_PREV: planner.measured_prev_step,
+        k.P_CATCH_STEP: planner.catch_step,
+        k.P_RETIME: swing.retime,
+        k.P_RETIME_LAG: swing.retime_lag,
+        k.P_RETIME_SPAN: swing.retime_span,
+        k.P_TRANSFER_MIN_FORCE: opt(swing.transfer_min_force),
+        k.P_TRANSFER: swing.weight_transfer,
+        k.P_TRANSFER_MAX: swing.weight_transfer_max,
+        k.P_TRANSFER_HORIZON: swing.transfer_force_horizon,
+        k.P_TWO: 2.0,
+    }
+    if len(values) != k.PRM_SIZE:
+        raise RuntimeError("planner settings: not every planner_law.P_* index is set")
+    for index, value in values.items():
+        prm[index] = float(value)
+    return prm
 
 
 class LipFootPlacementPlanner(LeafSystem):
@@ -172,16 +221,15 @@ class LipFootPlacementPlanner(LeafSystem):
     ) -> None:
         super().__init__()
         self.set_name("lip_planner")
-        self._swing_accel = swing_accel
         self._cfg = planner
-        self._sw = swing
         self._model = lip_model
-        self._trigger_min = trigger_min(planner)
         self._lip = LipState(plant, lip_model)
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._forces_in = self.DeclareVectorInputPort("foot_forces_W", 4)
         self._edes_in = self.DeclareVectorInputPort("desired_orbit_energy", 1)
-        self._dt = time_step
+        self._prm = _kernel_settings(
+            planner, swing, lip_model, self._lip.mass, time_step, swing_accel
+        )
         self._x0 = initial_state(q0, planner, lip_model)
         self._xd = self.DeclareDiscreteState(BasicVector(self._x0))
         self.DeclarePeriodicDiscreteUpdateEvent(time_step, 0.0, self._update)
@@ -265,156 +313,16 @@ class LipFootPlacementPlanner(LeafSystem):
         out.SetAtIndex(0, self.energy(xs[:7], xs[7:], s))
 
     def _update(self, context: Context, discrete: DiscreteValues) -> None:
-        p, sw, m = self._cfg, self._sw, self._model
-        # The state as Python floats: the same arithmetic as on numpy scalars, fewer numpy calls.
-        state = context.get_discrete_state(0).value().tolist()
-        s = PlanState(state)  # named view: writes go to ``state``
-        xs = self._state_in.Eval(context)
-        q, v = xs[:7], xs[7:]
-        stance = int(s.stance)
-        x, xd, com_vx = self._lip.with_com_velocity(xs, s.foot_x_W, s.foot_z_W)
-        X_step = s.X_step
-        x_acc = x
-        if sw.retime:  # the swing's own progress decides when a touchdown counts
-            x_acc = x - s.swing_lag * (X_step - s.x_start_S)
-        catching = s.catch > 0.0
-        if catching:  # the catch swing's own time decides when a touchdown counts
-            f = self._forces_in.Eval(context)
-            since = context.get_time() - s.t_catch
-            switch = (
-                since >= p.touchdown_min_ratio * p.catch_time  # the catch swing's duration
-                and f[2 * (1 - stance) + 1] > p.touchdown_force
-            )
-        elif p.switch == "position":
-            switch = x >= X_step
-        else:
-            f = self._forces_in.Eval(context)
-            fz_swing = f[2 * (1 - stance) + 1]
-            switch = x_acc >= p.touchdown_min_ratio * X_step and fz_swing > p.touchdown_force
-        e_target = self._e_target(context)
-        if switch:
-            feet = model.foot_points(q)
-            new = 1 - stance
-            s.stance = new
-            s.foot_x_W, s.foot_z_W = feet[new]
-            x, xd, _ = self._lip.with_com_velocity(xs, feet[new, 0], feet[new, 1])
-            s.x_start_S = x
-            s.transfer_hold = 1.0 if sw.transfer_min_force is not None else 0.0
-            s.L_prev = -x if p.measured_prev_step else s.L_des
-            s.steps += 1
-            s.t_touchdown = context.get_time()
-            s.swing_x0_S = feet[stance, 0] - feet[new, 0]
-            s.swing_y0_S = feet[stance, 1] - feet[new, 1]
-            s.catch = 0.0
-            s.post_catch = 1.0 if catching else 0.0
-        elif s.post_catch > 0.0 and x < s.x_start_S:
-            # After a catch the point first keeps moving back toward the new foot: the
-            # stance's swing starts from where it turns (x is monotone only from there).
-            s.x_start_S = x
-        x_start = s.x_start_S
-        ph = (x - x_start) / (m.X - x_start) if m.X > x_start else 1.0
-        e = lip.orbit_energy(x, xd, m.z0, m.g)
-        if switch or p.freeze_phase is None or ph < p.freeze_phase:
-            t_left = 0.0
-            if p.trigger_min_time is not None and s.t_touchdown >= 0.0:
-                t_left = p.trigger_min_time - (context.get_time() - s.t_touchdown)
-            s.X_step, s.L_des = plan_step(e, x, e_target, m, self._trigger_min, xd, t_left)
-            s.E_plan = e
-        elif p.reachable_replan and abs(e - s.E_plan) > p.replan_energy:
-            # A disturbance (a push) changed the energy after the freeze: re-plan L_des for the
-            # same trigger.
-            L = lip.step_length(e, X_step, e_target, m)
-            if self._swing_accel is not None and L > s.L_des:
-                # A longer step only as far as the swing foot can still get, and stop, before
-                # the LIP point reaches the trigger.
-                xs, vs, t_hold = self._swing_state(context, s, q, v)
-                t_rem = lip.time_to_reach(x, xd, X_step, m.z0, m.g) - t_hold
-                if t_rem < math.inf:
-                    reach = xs + lip.reach_distance(max(t_rem, 0.0), vs, self._swing_accel)
-                    L = max(s.L_des, min(L, reach - X_step))
-            s.L_des = L
-            s.E_plan = e
-        if sw.transfer_min_force is not None:
-            fz = self._forces_in.Eval(context)[2 * int(s.stance) + 1]
-            if s.transfer_hold > 0.0 and not switch:
-                since = context.get_time() - s.t_touchdown
-                fz_ahead = fz
-                if sw.transfer_force_horizon > 0.0:
-                    fz_ahead = fz + (fz - s.stance_fz) * (sw.transfer_force_horizon / self._dt)
-                loaded = min(fz, fz_ahead) >= sw.transfer_min_force
-                if since >= sw.weight_transfer_max or (since >= sw.weight_transfer and loaded):
-                    s.transfer_hold = 0.0
-            s.stance_fz = fz
-        if p.catch_step:
-            self._catch(context, s, q, v, x, xd, switch)
-        if sw.retime and s.catch <= 0.0:
-            # The swing source moves the curve with the COM's own velocity, so integrate that
-            # (L / (m z0) also counts the swing leg's angular momentum).
-            if m.point == "com":
-                xd = com_vx
-            self._advance_swing_phase(s, q, x, xd, switch)
-        discrete.set_value(0, np.array(state))
-
-    def _swing_state(
-        self, context: Context, s: PlanState, q: np.ndarray, v: np.ndarray
-    ) -> tuple[float, float, float]:
-        """The swing foot's x [m] and xdot [m/s] in S and the shortest time [s] before it may
-        lift off (the weight transfer's minimum, swing.weight_transfer, from the touchdown)."""
-        x_sw, _, vx_sw, _ = _swing_foot_S(s, q, v)
-        t_hold = 0.0
-        if s.transfer_hold > 0.0 or s.t_touchdown < 0.0:
-            since = context.get_time() - s.t_touchdown if s.t_touchdown >= 0.0 else 0.0
-            t_hold = max(self._sw.weight_transfer - since, 0.0)
-        return x_sw, vx_sw, t_hold
-
-    def _catch(
-        self,
-        context: Context,
-        s: PlanState,
-        q: np.ndarray,
-        v: np.ndarray,
-        x: float,
-        xd: float,
-        switch: bool,
-    ) -> None:
-        """Start a catch step once the capture point is behind the stance foot, and re-plan
-        the catch foothold of one under way (planner.catch_step)."""
-        m = self._model
-        t = context.get_time()
-        if s.catch <= 0.0:
-            in_transfer = s.transfer_hold > 0.0 or (
-                s.t_touchdown >= 0.0 and t - s.t_touchdown < self._sw.weight_transfer
-            )
-            if switch or in_transfer or lip.capture_point(x, xd, m.z0, m.g) >= 0.0:
-                return
-            s.catch = 1.0
-            s.t_catch = t
-            s.catch_x0_S, s.catch_y0_S, s.catch_vx0_S, s.catch_vy0_S = _swing_foot_S(s, q, v)
-            s.swing_lag, s.swing_rate = 0.0, 1.0
-        tau = s.t_catch + self._cfg.catch_time - t  # the catch swing's duration
-        e_catch = self._cfg.catch_energy
-        s.catch_foot_S = lip.catch_foothold(x, xd, tau, e_catch, m.hi * m.X, m.z0, m.g)[0]
-
-    def _advance_swing_phase(
-        self, s: PlanState, q: np.ndarray, x: float, xd: float, switch: bool
-    ) -> None:
-        """Integrate the swing curve's phase deficit delta over one tick (swing.retime)."""
-        sw = self._sw
-        if switch:
-            s.swing_lag, s.swing_rate = 0.0, 1.0
-            return
-        X_step, x_start = s.X_step, s.x_start_S
-        span = X_step - x_start
-        if span <= 1e-6:
-            return
-        sig = (x - x_start) / span - s.swing_lag
-        x_sw = model.swing_foot_x(q, int(s.stance))
-        xs0 = s.swing_x0_S
-        xe = X_step + s.L_des
-        c = min(max(sig, 0.0), 1.0)
-        lag = xs0 + (xe - xs0) * c * c * (3.0 - 2.0 * c) - x_sw
-        k = 1.0 - (lag - sw.retime_lag) / sw.retime_span
-        k = min(max(k, 0.0), 1.0)
-        s.swing_rate = k
-        if k < 1.0:
-            s.swing_lag += self._dt * (1.0 - k) * xd / span
+        """The periodic update: one call of the compiled kernel
+        (:func:`lipwalk_drake.control.planner_law.planner_update`)."""
+        out = np.empty(PLAN_STATE_SIZE)
+        planner_law.planner_update(
+            context.get_discrete_state(0).value(),
+            self._state_in.Eval(context),
+            self._forces_in.Eval(context),
+            self._e_target(context),
+            context.get_time(),
+            self._prm,
+            out,
+        )
+        discrete.set_value(0, out)

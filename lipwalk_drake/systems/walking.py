@@ -16,7 +16,7 @@ from pydrake.systems.framework import DiagramBuilder, LeafSystem, OutputPort
 from pydrake.systems.primitives import DiscreteTimeDelay
 
 from lipwalk_drake import model
-from lipwalk_drake.control import law
+from lipwalk_drake.control import law, planner_law, swing_law
 from lipwalk_drake.dynamics import check_closed_form
 from lipwalk_drake.scenario import walking_config_of
 from lipwalk_drake.systems.controller import TaskSpaceController
@@ -45,11 +45,12 @@ def add_walking_controller(
     with controller.mode = "paper"). Returns the systems by name.
     """
     check_closed_form(plant)  # the systems compute with lipwalk_drake.planar's closed form
-    secs = law.warm_up()  # compiled now, not inside the first step
+    # compiled now, not inside the first step
+    secs = law.warm_up() + planner_law.warm_up() + swing_law.warm_up()
     if secs > 2.0:  # a compile (~12 s), not a load from numba's cache (~1 s)
         print(
-            f"lipwalk: compiled the control law in {secs:.1f} s (first run of this checkout; "
-            "numba caches it for the next runs)",
+            f"lipwalk: compiled the control law, planner and swing targets in {secs:.1f} s "
+            "(first run of this checkout; numba caches them for the next runs)",
             file=sys.stderr,
         )
     cfg = walking_config_of(scenario)

@@ -1,0 +1,416 @@
+"""The LIP planner's update of one tick, compiled (numba; no Drake).
+
+:class:`~lipwalk_drake.systems.planner.LipFootPlacementPlanner` is a thin Drake system around
+:func:`planner_update`: its periodic discrete update reads the plant state, the measured foot
+forces, the energy target and the time, calls the kernel once and stores the new state. The
+kernel is the planner's documented update (the system's module docstring: stance switch,
+planning, re-plan after a push, weight transfer, catch step, swing re-timing), with the LIP's
+closed forms of :mod:`lipwalk_drake.lip` (its compiled :func:`~lipwalk_drake.lip.time_to_reach`
+and :func:`~lipwalk_drake.lip.reach_distance` themselves; orbit energy, eqs 15, 18, the adaptive
+trigger and the catch foothold written out) and the foot points of :mod:`lipwalk_drake.model`
+written out in the same arithmetic.
+
+Compiled without fast-math (IEEE operations in the order written, libm's sqrt, log, sin, cos,
+cosh, sinh; Python's ``min`` and ``max`` as :func:`_min` and :func:`_max`): the values are those
+of the same expressions in Python floats (``benchmarks/log_identity.py`` compares whole logs;
+``tests/test_lip.py`` checks the kernel's LIP functions against :mod:`lipwalk_drake.lip`).
+
+Argument layout (float64 vectors):
+
+* ``state`` (PLAN_STATE_SIZE): the planner state, :data:`STATE_FIELDS` (indices ``S_*``; the
+  planner system checks it is :data:`lipwalk_drake.systems.ports.PLAN_STATE_FIELDS` at
+  import); the new state goes into ``out``;
+* ``xs`` (14): plant q, v; ``forces`` (4): measured [right Fx, Fz, left Fx, Fz] [N];
+* ``prm`` (:data:`PRM_SIZE`): the settings, indices ``P_*`` (NaN where a setting is off).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numba
+import numpy as np
+
+from lipwalk_drake import model
+from lipwalk_drake.lip import reach_distance, time_to_reach
+from lipwalk_drake.planar import com_momentum_x
+
+_LINK = model.LINK_LENGTH
+_QX, _QZ, _QP = model.Q_X, model.Q_Z, model.Q_PITCH
+_RH, _RK, _LH, _LK = model.Q_RHIP, model.Q_RKNEE, model.Q_LHIP, model.Q_LKNEE
+_NQ = model.NQ
+_LEFT = model.LEFT
+
+(
+    S_STANCE,
+    S_FOOT_X,
+    S_FOOT_Z,
+    S_X_START,
+    S_L_PREV,
+    S_L_DES,
+    S_STEPS,
+    S_T_TD,
+    S_SW_X0,
+    S_SW_Y0,
+    S_X_STEP,
+    S_E_PLAN,
+    S_LAG,
+    S_HOLD,
+    S_STANCE_FZ,
+    S_RATE,
+    S_CATCH,
+    S_T_CATCH,
+    S_CATCH_X0,
+    S_CATCH_Y0,
+    S_CATCH_VX0,
+    S_CATCH_VY0,
+    S_CATCH_FOOT,
+    S_POST_CATCH,
+) = range(24)
+#: The state's layout as these indices read it: checked against
+#: lipwalk_drake.systems.ports.PLAN_STATE_FIELDS by the planner system at import.
+STATE_FIELDS = (
+    "stance",
+    "foot_x_W",
+    "foot_z_W",
+    "x_start_S",
+    "L_prev",
+    "L_des",
+    "steps",
+    "t_touchdown",
+    "swing_x0_S",
+    "swing_y0_S",
+    "X_step",
+    "E_plan",
+    "swing_lag",
+    "transfer_hold",
+    "stance_fz",
+    "swing_rate",
+    "catch",
+    "t_catch",
+    "catch_x0_S",
+    "catch_y0_S",
+    "catch_vx0_S",
+    "catch_vy0_S",
+    "catch_foot_S",
+    "post_catch",
+)
+PLAN_STATE_SIZE = len(STATE_FIELDS)
+
+#: ``prm`` layout. Flags are 0 / 1; a NaN is a setting that is off.
+(
+    P_COM,  # 1: the LIP point is the whole-body COM, 0: the hip
+    P_Z0,  # LIP height [m]
+    P_X,  # trigger X [m]
+    P_LO,  # clamps of L_des, multiples of X
+    P_HI,
+    P_G,  # [m/s^2]
+    P_MASS,  # total mass [kg]
+    P_TRIGGER_MIN,  # adaptive trigger's closest trigger, multiple of X (NaN: off)
+    P_SWING_ACCEL,  # swing foot's acceleration bound [m/s^2] (NaN: none)
+    P_DT,  # update period [s]
+    P_SWITCH_POSITION,  # 1: switch when x >= X_step (the paper), 0: on the touchdown force
+    P_TD_MIN_RATIO,
+    P_TD_FORCE,  # [N]
+    P_CATCH_TIME,  # [s]
+    P_CATCH_ENERGY,  # [J/kg]
+    P_FREEZE,  # freeze phase (NaN: never frozen)
+    P_TRIGGER_MIN_TIME,  # [s] (NaN: no bound)
+    P_REPLAN_ENERGY,  # [J/kg]
+    P_REACHABLE,  # 1: reachable_replan
+    P_MEASURED_PREV,  # 1: measured_prev_step
+    P_CATCH_STEP,  # 1: catch_step
+    P_RETIME,  # 1: swing.retime
+    P_RETIME_LAG,  # [m]
+    P_RETIME_SPAN,  # [m]
+    P_TRANSFER_MIN_FORCE,  # [N] (NaN: a fixed weight transfer)
+    P_TRANSFER,  # swing.weight_transfer [s]
+    P_TRANSFER_MAX,  # swing.weight_transfer_max [s]
+    P_TRANSFER_HORIZON,  # swing.transfer_force_horizon [s]
+    P_TWO,  # 2.0, the exponent of lip.plan_step's (trigger_min X) ** 2 (see plan_step)
+) = range(29)
+PRM_SIZE = 29
+
+
+@numba.njit(cache=True)
+def _max(a: float, b: float) -> float:
+    """Python's max(a, b): the first unless the second is larger."""
+    return b if b > a else a
+
+
+@numba.njit(cache=True)
+def _min(a: float, b: float) -> float:
+    """Python's min(a, b): the first unless the second is smaller."""
+    return b if b < a else a
+
+
+@numba.njit(cache=True)
+def _leg_dx_dz(pitch: float, hip: float, knee: float):
+    """model.leg_foot_offset."""
+    a1 = pitch + hip
+    a2 = a1 + knee
+    return -_LINK * (math.sin(a1) + math.sin(a2)), -_LINK * (math.cos(a1) + math.cos(a2))
+
+
+@numba.njit(cache=True)
+def foot_points4(q):
+    """model.foot_points as (right x, right z, left x, left z) [m], world."""
+    x, z, pitch = q[_QX], q[_QZ], q[_QP]
+    rdx, rdz = _leg_dx_dz(pitch, q[_RH], q[_RK])
+    ldx, ldz = _leg_dx_dz(pitch, q[_LH], q[_LK])
+    return x + rdx, z + rdz, x + ldx, z + ldz
+
+
+@numba.njit(cache=True)
+def _foot(q, leg: int):
+    rx, rz, lx, lz = foot_points4(q)
+    if leg == _LEFT:
+        return lx, lz
+    return rx, rz
+
+
+@numba.njit(cache=True)
+def swing_foot_x(q, stance: int) -> float:
+    """model.swing_foot_x."""
+    x, pitch = q[_QX], q[_QP]
+    rdx, _ = _leg_dx_dz(pitch, q[_RH], q[_RK])
+    ldx, _ = _leg_dx_dz(pitch, q[_LH], q[_LK])
+    right, left = x + rdx, x + ldx
+    return right - left if stance == _LEFT else left - right
+
+
+# --- the LIP's closed forms (lipwalk_drake.lip, the same arithmetic) ---------------------------
+
+
+@numba.njit(cache=True)
+def orbit_energy(x: float, xdot: float, y0: float, g: float) -> float:
+    """lip.orbit_energy (eq 3)."""
+    return 0.5 * xdot * xdot - 0.5 * g / y0 * x * x
+
+
+@numba.njit(cache=True)
+def step_length(E: float, X_step: float, e_target: float, z0, g, X, lo, hi) -> float:
+    """lip.step_length (eq 15 clamped by eq 18)."""
+    b = 2.0 * z0 / g * (E - e_target) + X_step * X_step
+    return lo * X if b <= 0.0 else _min(_max(math.sqrt(b), lo * X), hi * X)
+
+
+@numba.njit(cache=True)
+def plan_step(E, x, e_target, z0, g, X, lo, hi, trigger_min, xd, t_left, two):
+    """lip.plan_step (trigger_min NaN: None). ``two`` = 2.0 at run time: Python's ``y ** 2``
+    is libm's pow(y, 2), which is not always y * y (to the last bit); with the exponent not a
+    constant, LLVM calls that same pow instead of folding it into y * y."""
+    a = 2.0 * z0 / g * (E - e_target)
+    L_max = hi * X
+    X_step = X
+    if trigger_min == trigger_min and a + X * X > L_max * L_max:
+        X_step = math.sqrt(_max(L_max * L_max - a, math.pow(trigger_min * X, two)))
+        X_step = _max(X_step, x + 0.02)
+        if t_left > 0.0:
+            tc = math.sqrt(z0 / g)
+            u = t_left / tc
+            X_step = _max(X_step, x * math.cosh(u) + tc * xd * math.sinh(u))
+        X_step = _min(X, X_step)
+    return X_step, step_length(E, X_step, e_target, z0, g, X, lo, hi)
+
+
+@numba.njit(cache=True)
+def catch_foothold(x, xdot, tau, e_catch, l_max, y0, g):
+    """lip.catch_foothold (with lip.lip_state_at)."""
+    tc = math.sqrt(y0 / g)
+    u = _max(tau, 0.0) / tc
+    c, s = math.cosh(u), math.sinh(u)
+    x_t = x * c + tc * xdot * s
+    xd_t = (x / tc) * s + xdot * c
+    l_b = _min(math.sqrt(y0 / g) * math.sqrt(xd_t * xd_t - 2.0 * e_catch), l_max)
+    return x_t - l_b, l_b
+
+
+# --- the planner's update ------------------------------------------------------------------------
+
+
+@numba.njit(cache=True)
+def lip_point(xs, foot_x: float, foot_z: float, prm):
+    """LipState.with_com_velocity: (x, xdot) of the LIP point in S and the COM's horizontal
+    velocity (NaN with the hip)."""
+    if prm[P_COM] == 0.0:
+        return xs[_QX] - foot_x, xs[_NQ + _QX], math.nan
+    cx, _, cvx, _, ly = com_momentum_x(xs, foot_x, foot_z)
+    return cx - foot_x, ly / (prm[P_MASS] * prm[P_Z0]), cvx
+
+
+@numba.njit(cache=True)
+def _swing_foot_S(s, xs):
+    """planner._swing_foot_S: swing foot (x, y, xdot, ydot) in S."""
+    st = int(s[S_STANCE])
+    h = 1e-6
+    q = xs[:_NQ]
+    qh = np.empty(_NQ)
+    for k in range(_NQ):
+        qh[k] = q[k] + h * xs[_NQ + k]
+    fx, fz = _foot(q, 1 - st)
+    hx, hz = _foot(qh, 1 - st)
+    return fx - s[S_FOOT_X], fz - s[S_FOOT_Z], (hx - fx) / h, (hz - fz) / h
+
+
+@numba.njit(cache=True)
+def _swing_state(s, xs, now, prm):
+    """planner._swing_state: the swing foot's x, xdot in S and its time to lift-off."""
+    x_sw, _, vx_sw, _ = _swing_foot_S(s, xs)
+    t_hold = 0.0
+    if s[S_HOLD] > 0.0 or s[S_T_TD] < 0.0:
+        since = now - s[S_T_TD] if s[S_T_TD] >= 0.0 else 0.0
+        t_hold = _max(prm[P_TRANSFER] - since, 0.0)
+    return x_sw, vx_sw, t_hold
+
+
+@numba.njit(cache=True)
+def _catch(s, xs, x, xd, switch, now, prm):
+    """planner._catch."""
+    z0, g = prm[P_Z0], prm[P_G]
+    if s[S_CATCH] <= 0.0:
+        in_transfer = s[S_HOLD] > 0.0 or (s[S_T_TD] >= 0.0 and now - s[S_T_TD] < prm[P_TRANSFER])
+        if switch or in_transfer or x + math.sqrt(z0 / g) * xd >= 0.0:
+            return
+        s[S_CATCH] = 1.0
+        s[S_T_CATCH] = now
+        a, b, c, d = _swing_foot_S(s, xs)
+        s[S_CATCH_X0], s[S_CATCH_Y0], s[S_CATCH_VX0], s[S_CATCH_VY0] = a, b, c, d
+        s[S_LAG], s[S_RATE] = 0.0, 1.0
+    tau = s[S_T_CATCH] + prm[P_CATCH_TIME] - now
+    s[S_CATCH_FOOT] = catch_foothold(x, xd, tau, prm[P_CATCH_ENERGY], prm[P_HI] * prm[P_X], z0, g)[
+        0
+    ]
+
+
+@numba.njit(cache=True)
+def _advance_swing_phase(s, xs, x, xd, switch, prm):
+    """planner._advance_swing_phase."""
+    if switch:
+        s[S_LAG], s[S_RATE] = 0.0, 1.0
+        return
+    X_step, x_start = s[S_X_STEP], s[S_X_START]
+    span = X_step - x_start
+    if span <= 1e-6:
+        return
+    sig = (x - x_start) / span - s[S_LAG]
+    x_sw = swing_foot_x(xs, int(s[S_STANCE]))
+    xs0 = s[S_SW_X0]
+    xe = X_step + s[S_L_DES]
+    c = _min(_max(sig, 0.0), 1.0)
+    lag = xs0 + (xe - xs0) * c * c * (3.0 - 2.0 * c) - x_sw
+    k = 1.0 - (lag - prm[P_RETIME_LAG]) / prm[P_RETIME_SPAN]
+    k = _min(_max(k, 0.0), 1.0)
+    s[S_RATE] = k
+    if k < 1.0:
+        s[S_LAG] += prm[P_DT] * (1.0 - k) * xd / span
+
+
+@numba.njit(cache=True)
+def planner_update(state, xs, forces, e_target: float, now: float, prm, out) -> None:
+    """One tick of the planner (module docstring for the layouts): ``out`` = the new state
+    from ``state`` at plant state ``xs``, measured ``forces``, the energy target ``e_target``
+    [J/kg] (max(E_des, e_floor)) and the time ``now`` [s]."""
+    s = out
+    for k in range(PLAN_STATE_SIZE):
+        s[k] = state[k]
+    z0, g, X = prm[P_Z0], prm[P_G], prm[P_X]
+    lo, hi = prm[P_LO], prm[P_HI]
+    stance = int(s[S_STANCE])
+    x, xd, com_vx = lip_point(xs, s[S_FOOT_X], s[S_FOOT_Z], prm)
+    X_step = s[S_X_STEP]
+    x_acc = x
+    retime = prm[P_RETIME] != 0.0
+    if retime:
+        x_acc = x - s[S_LAG] * (X_step - s[S_X_START])
+    catching = s[S_CATCH] > 0.0
+    if catching:
+        since = now - s[S_T_CATCH]
+        switch = (
+            since >= prm[P_TD_MIN_RATIO] * prm[P_CATCH_TIME]
+            and forces[2 * (1 - stance) + 1] > prm[P_TD_FORCE]
+        )
+    elif prm[P_SWITCH_POSITION] != 0.0:
+        switch = x >= X_step
+    else:
+        fz_swing = forces[2 * (1 - stance) + 1]
+        switch = x_acc >= prm[P_TD_MIN_RATIO] * X_step and fz_swing > prm[P_TD_FORCE]
+    if switch:
+        rx, rz, lx, lz = foot_points4(xs)
+        new = 1 - stance
+        nx, nz = (lx, lz) if new == _LEFT else (rx, rz)
+        ox, oz = (lx, lz) if stance == _LEFT else (rx, rz)
+        s[S_STANCE] = new
+        s[S_FOOT_X], s[S_FOOT_Z] = nx, nz
+        x, xd, _ = lip_point(xs, nx, nz, prm)
+        s[S_X_START] = x
+        s[S_HOLD] = 1.0 if prm[P_TRANSFER_MIN_FORCE] == prm[P_TRANSFER_MIN_FORCE] else 0.0
+        s[S_L_PREV] = -x if prm[P_MEASURED_PREV] != 0.0 else s[S_L_DES]
+        s[S_STEPS] += 1.0
+        s[S_T_TD] = now
+        s[S_SW_X0] = ox - nx
+        s[S_SW_Y0] = oz - nz
+        s[S_CATCH] = 0.0
+        s[S_POST_CATCH] = 1.0 if catching else 0.0
+    elif s[S_POST_CATCH] > 0.0 and x < s[S_X_START]:
+        s[S_X_START] = x
+    x_start = s[S_X_START]
+    ph = (x - x_start) / (X - x_start) if X > x_start else 1.0
+    e = orbit_energy(x, xd, z0, g)
+    freeze = prm[P_FREEZE]
+    if switch or freeze != freeze or ph < freeze:
+        t_left = 0.0
+        tmt = prm[P_TRIGGER_MIN_TIME]
+        if tmt == tmt and s[S_T_TD] >= 0.0:
+            t_left = tmt - (now - s[S_T_TD])
+        xs_, ld = plan_step(
+            e, x, e_target, z0, g, X, lo, hi, prm[P_TRIGGER_MIN], xd, t_left, prm[P_TWO]
+        )
+        s[S_X_STEP], s[S_L_DES] = xs_, ld
+        s[S_E_PLAN] = e
+    elif prm[P_REACHABLE] != 0.0 and abs(e - s[S_E_PLAN]) > prm[P_REPLAN_ENERGY]:
+        L = step_length(e, X_step, e_target, z0, g, X, lo, hi)
+        a_sw = prm[P_SWING_ACCEL]
+        if a_sw == a_sw and L > s[S_L_DES]:
+            x_sw, v_sw, t_hold = _swing_state(s, xs, now, prm)
+            t_rem = time_to_reach(x, xd, X_step, z0, g) - t_hold
+            if t_rem < math.inf:
+                reach = x_sw + reach_distance(_max(t_rem, 0.0), v_sw, a_sw)
+                L = _max(s[S_L_DES], _min(L, reach - X_step))
+        s[S_L_DES] = L
+        s[S_E_PLAN] = e
+    tmf = prm[P_TRANSFER_MIN_FORCE]
+    if tmf == tmf:
+        fz = forces[2 * int(s[S_STANCE]) + 1]
+        if s[S_HOLD] > 0.0 and not switch:
+            since = now - s[S_T_TD]
+            fz_ahead = fz
+            hor = prm[P_TRANSFER_HORIZON]
+            if hor > 0.0:
+                fz_ahead = fz + (fz - s[S_STANCE_FZ]) * (hor / prm[P_DT])
+            loaded = _min(fz, fz_ahead) >= tmf
+            if since >= prm[P_TRANSFER_MAX] or (since >= prm[P_TRANSFER] and loaded):
+                s[S_HOLD] = 0.0
+        s[S_STANCE_FZ] = fz
+    if prm[P_CATCH_STEP] != 0.0:
+        _catch(s, xs, x, xd, switch, now, prm)
+    if retime and s[S_CATCH] <= 0.0:
+        if prm[P_COM] != 0.0:
+            xd = com_vx
+        _advance_swing_phase(s, xs, x, xd, switch, prm)
+
+
+def warm_up() -> float:
+    """Compile the kernel (or load it from numba's cache) at the types the planner passes, so
+    that it happens when the diagram is built and not inside the first simulated step. Returns
+    the time taken [s]."""
+    t0 = time.perf_counter()
+    prm = np.full(PRM_SIZE, np.nan)
+    prm[[P_COM, P_Z0, P_X, P_LO, P_HI, P_G, P_MASS, P_DT]] = (1, 0.6, 0.2, 0.6, 1.1, 9.81, 1, 1e-3)
+    prm[[P_RETIME_LAG, P_RETIME_SPAN, P_TWO]] = (0.08, 0.04, 2.0)
+    x = np.zeros(2 * model.NQ)
+    x[: model.NQ] = model.table2_positions()
+    state = np.zeros(PLAN_STATE_SIZE)
+    planner_update(state, x, np.zeros(4), 0.5, 0.0, prm, np.empty(PLAN_STATE_SIZE))
+    return time.perf_counter() - t0
