@@ -6,9 +6,12 @@ orbit energies J/kg (i.e. m^2/s^2, energy per unit mass). ``g`` is the gravitati
 acceleration in m/s^2.
 
 Scalar functions use :mod:`math` (they run in a 1 kHz control loop); only :func:`lip_state`
-and :func:`simulate_steps` return numpy arrays. :func:`time_to_reach` and :func:`reach_distance`
-are compiled (numba, no fast-math: the same IEEE arithmetic) so that the planner's compiled
-update (:mod:`lipwalk_drake.control.planner_law`) calls these very functions.
+and :func:`simulate_steps` return numpy arrays. The ones the planner needs every tick
+(:func:`orbit_energy`, :func:`step_length_core`, :func:`plan_step_core`, :func:`time_to_reach`,
+:func:`reach_distance`, :func:`lip_state_at`, :func:`catch_foothold`) are compiled (numba, no
+fast-math: the same IEEE arithmetic as in Python floats, libm's sqrt, log, cosh, sinh, pow;
+Python's ``min``/``max`` as :func:`py_min`/:func:`py_max`), so that the planner's compiled update
+(:mod:`lipwalk_drake.control.planner_law`) calls these very functions.
 """
 
 from __future__ import annotations
@@ -29,6 +32,19 @@ HI = 1.6
 """Upper foot-placement clamp of eq (18), as a fraction of X."""
 
 
+@numba.njit(cache=True)
+def py_max(a: float, b: float) -> float:
+    """Python's max(a, b): the first unless the second is larger."""
+    return b if b > a else a
+
+
+@numba.njit(cache=True)
+def py_min(a: float, b: float) -> float:
+    """Python's min(a, b): the first unless the second is smaller."""
+    return b if b < a else a
+
+
+@numba.njit(cache=True)
 def orbit_energy(x: float, xdot: float, y0: float, g: float = GRAVITY) -> float:
     """Orbit energy E = xdot^2/2 - g x^2 / (2 y0), eq (3).
 
@@ -210,6 +226,7 @@ def lip_state(
     return x0 * c + tc * xdot0 * s, (x0 / tc) * s + xdot0 * c
 
 
+@numba.njit(cache=True)
 def lip_state_at(
     x0: float, xdot0: float, t: float, y0: float, g: float = GRAVITY
 ) -> tuple[float, float]:
@@ -283,28 +300,57 @@ def plan_step(
     than where the LIP, from its current state (x, xd) [m, m/s], gets in ``t_left`` seconds
     (closed-form LIP solution): the swing needs that long to get there.
     """
-    a = 2.0 * lip.z0 / lip.g * (E - e_target)
-    X = lip.X
-    L_max = lip.hi * X
+    tm = math.nan if trigger_min is None else trigger_min
+    return plan_step_core(E, x, e_target, lip.z0, lip.g, lip.X, lip.lo, lip.hi, tm, xd, t_left, 2.0)
+
+
+@numba.njit(cache=True)
+def plan_step_core(
+    E: float,
+    x: float,
+    e_target: float,
+    z0: float,
+    g: float,
+    X: float,
+    lo: float,
+    hi: float,
+    trigger_min: float,
+    xd: float,
+    t_left: float,
+    two: float,
+) -> tuple[float, float]:
+    """:func:`plan_step` on the LIP's numbers (z0 [m], g [m/s^2], X [m], the clamps lo and hi),
+    ``trigger_min`` NaN for None. ``two`` = 2.0: (trigger_min X) squared is libm's pow with it,
+    as Python's ``y ** 2`` is (not always y * y to the last bit); an exponent that is not a
+    constant keeps LLVM from folding it into y * y."""
+    a = 2.0 * z0 / g * (E - e_target)
+    L_max = hi * X
     X_step = X
-    if trigger_min is not None and a + X * X > L_max * L_max:
-        X_step = math.sqrt(max(L_max * L_max - a, (trigger_min * X) ** 2))
-        X_step = max(X_step, x + 0.02)
+    if trigger_min == trigger_min and a + X * X > L_max * L_max:
+        X_step = math.sqrt(py_max(L_max * L_max - a, math.pow(trigger_min * X, two)))
+        X_step = py_max(X_step, x + 0.02)
         if t_left > 0.0:
-            tc = math.sqrt(lip.z0 / lip.g)
+            tc = math.sqrt(z0 / g)
             u = t_left / tc
-            X_step = max(X_step, x * math.cosh(u) + tc * xd * math.sinh(u))
-        X_step = min(X, X_step)
-    return X_step, step_length(E, X_step, e_target, lip)
+            X_step = py_max(X_step, x * math.cosh(u) + tc * xd * math.sinh(u))
+        X_step = py_min(X, X_step)
+    return X_step, step_length_core(E, X_step, e_target, z0, g, X, lo, hi)
 
 
 def step_length(E: float, X_step: float, e_target: float, lip: LipModel) -> float:
     """L_des [m] for a step at X_step [m] from the orbit energy E [J/kg]: eq (15) toward
     ``e_target`` [J/kg], clamped by eq (18) to [lo X, hi X] (X the LIP's trigger); lo X when the
     target is out of reach below (b <= 0). The one home of the foot placement law."""
-    b = 2.0 * lip.z0 / lip.g * (E - e_target) + X_step * X_step
-    X = lip.X
-    return lip.lo * X if b <= 0.0 else min(max(math.sqrt(b), lip.lo * X), lip.hi * X)
+    return step_length_core(E, X_step, e_target, lip.z0, lip.g, lip.X, lip.lo, lip.hi)
+
+
+@numba.njit(cache=True)
+def step_length_core(
+    E: float, X_step: float, e_target: float, z0: float, g: float, X: float, lo: float, hi: float
+) -> float:
+    """:func:`step_length` on the LIP's numbers (z0 [m], g [m/s^2], X [m], clamps lo, hi)."""
+    b = 2.0 * z0 / g * (E - e_target) + X_step * X_step
+    return lo * X if b <= 0.0 else py_min(py_max(math.sqrt(b), lo * X), hi * X)
 
 
 def simulate_steps(
@@ -344,6 +390,7 @@ def capture_point(x: float, xdot: float, y0: float, g: float = GRAVITY) -> float
     return x + math.sqrt(y0 / g) * xdot
 
 
+@numba.njit(cache=True)
 def catch_foothold(
     x: float,
     xdot: float,
@@ -365,6 +412,6 @@ def catch_foothold(
     ``e_catch`` and, if positive, a further catch step follows.
     Returns (foothold x in the stance-foot frame, L_b) [m].
     """
-    x_t, xd_t = lip_state_at(x, xdot, max(tau, 0.0), y0, g)
-    l_b = min(math.sqrt(y0 / g) * math.sqrt(xd_t * xd_t - 2.0 * e_catch), l_max)
+    x_t, xd_t = lip_state_at(x, xdot, py_max(tau, 0.0), y0, g)
+    l_b = py_min(math.sqrt(y0 / g) * math.sqrt(xd_t * xd_t - 2.0 * e_catch), l_max)
     return x_t - l_b, l_b

@@ -8,7 +8,6 @@ import math
 import random
 
 import numpy as np
-import pytest
 
 from lipwalk_drake import lip, model
 from lipwalk_drake.control import planner_law as pl
@@ -32,42 +31,43 @@ def test_the_state_layout_is_the_ports_layout() -> None:
     assert pl.PLAN_STATE_SIZE == len(PLAN_STATE_FIELDS)
 
 
-def test_orbit_energy_and_step_length_are_lip_bit_for_bit() -> None:
+def test_the_compiled_foot_placement_is_its_python_source_bit_for_bit() -> None:
+    """lip's orbit energy and foot placement law (eqs 3, 15, 18 and the adaptive trigger) are
+    compiled (the planner's kernel calls them): their values are those of the same source run
+    by the Python interpreter, and lip.plan_step with trigger_min = None is the paper's fixed
+    trigger X."""
     r = _rng()
+    moved = 0
     for _ in range(N):
         x, xd = r.uniform(-0.4, 0.4), r.uniform(-2.0, 2.0)
         E, e_t, X_step = r.uniform(-0.5, 2.0), r.uniform(0.0, 0.8), r.uniform(0.05, 0.25)
-        assert pl.orbit_energy(x, xd, M.z0, M.g) == lip.orbit_energy(x, xd, M.z0, M.g)
-        assert pl.step_length(E, X_step, e_t, *_lip_args(M)) == lip.step_length(E, X_step, e_t, M)
-
-
-@pytest.mark.parametrize("trigger_min", [None, 0.6])
-def test_plan_step_is_lip_bit_for_bit(trigger_min: float | None) -> None:
-    """With and without the adaptive trigger, and with a least stance time (t_left): the
-    energies span the cases where the trigger stays at X and where it is moved closer."""
-    r = _rng()
-    tm = math.nan if trigger_min is None else trigger_min
-    moved = 0
-    for _ in range(N):
+        assert lip.orbit_energy(x, xd, M.z0, M.g) == lip.orbit_energy.py_func(x, xd, M.z0, M.g)
+        args = (E, X_step, e_t, *_lip_args(M))
+        assert lip.step_length_core(*args) == lip.step_length_core.py_func(*args)
         E, x, e_t = r.uniform(0.0, 1.5), r.uniform(-0.25, 0.15), r.uniform(0.15, 0.6)
-        xd, t_left = r.uniform(0.2, 1.8), r.choice([0.0, r.uniform(0.0, 0.3)])
-        want = lip.plan_step(E, x, e_t, M, trigger_min, xd, t_left)
-        got = pl.plan_step(E, x, e_t, *_lip_args(M), tm, xd, t_left, 2.0)
-        assert got == want, (E, x, e_t, xd, t_left)
-        moved += want[0] < M.X
-    assert (moved > N // 4) == (trigger_min is not None)  # the closer trigger was exercised
+        t_left = r.choice([0.0, r.uniform(0.0, 0.3)])
+        for tm in (math.nan, 0.6):
+            args = (E, x, e_t, *_lip_args(M), tm, xd, t_left, 2.0)
+            got = lip.plan_step_core(*args)
+            assert got == lip.plan_step_core.py_func(*args), args
+            moved += got[0] < M.X
+        assert lip.plan_step(E, x, e_t, M)[0] == M.X  # no adaptive trigger: X
+    assert moved > N // 4  # the closer trigger was exercised
 
 
-def test_reach_time_reach_distance_and_catch_foothold_are_lip_bit_for_bit() -> None:
+def test_the_compiled_reach_and_catch_functions_are_their_python_source_bit_for_bit() -> None:
+    """lip.time_to_reach, lip.reach_distance and lip.catch_foothold are compiled (the kernel
+    calls them): their values are those of the same source run by the Python interpreter."""
     r = _rng()
     for _ in range(N):
         x0, xd0, x1 = r.uniform(-0.3, 0.2), r.uniform(-1.5, 2.0), r.uniform(0.0, 0.3)
-        assert pl.time_to_reach(x0, xd0, x1, M.z0, M.g) == lip.time_to_reach(x0, xd0, x1, M.z0, M.g)
+        args = (x0, xd0, x1, M.z0, M.g)
+        assert lip.time_to_reach(*args) == lip.time_to_reach.py_func(*args)
         t, v0, a = r.uniform(0.0, 0.5), r.uniform(-3.0, 5.0), r.uniform(20.0, 80.0)
-        assert pl.reach_distance(t, v0, a) == lip.reach_distance(t, v0, a)
+        assert lip.reach_distance(t, v0, a) == lip.reach_distance.py_func(t, v0, a)
         tau, e_c = r.uniform(-0.05, 0.3), r.uniform(-0.2, -0.01)
-        want = lip.catch_foothold(x0, xd0, tau, e_c, M.hi * M.X, M.z0, M.g)
-        assert pl.catch_foothold(x0, xd0, tau, e_c, M.hi * M.X, M.z0, M.g) == want
+        args = (x0, xd0, tau, e_c, M.hi * M.X, M.z0, M.g)
+        assert lip.catch_foothold(*args) == lip.catch_foothold.py_func(*args)
 
 
 def test_foot_points_are_the_models() -> None:

@@ -5,15 +5,14 @@
 forces, the energy target and the time, calls the kernel once and stores the new state. The
 kernel is the planner's documented update (the system's module docstring: stance switch,
 planning, re-plan after a push, weight transfer, catch step, swing re-timing), with the LIP's
-closed forms of :mod:`lipwalk_drake.lip` (its compiled :func:`~lipwalk_drake.lip.time_to_reach`
-and :func:`~lipwalk_drake.lip.reach_distance` themselves; orbit energy, eqs 15, 18, the adaptive
-trigger and the catch foothold written out) and the foot points of :mod:`lipwalk_drake.model`
-written out in the same arithmetic.
+closed forms of :mod:`lipwalk_drake.lip` (its compiled functions themselves: orbit energy, eqs
+15 and 18 with the adaptive trigger, the swing's reach, the catch foothold) and the foot points
+of :mod:`lipwalk_drake.model` written out in the same arithmetic.
 
 Compiled without fast-math (IEEE operations in the order written, libm's sqrt, log, sin, cos,
-cosh, sinh; Python's ``min`` and ``max`` as :func:`_min` and :func:`_max`): the values are those
-of the same expressions in Python floats (``benchmarks/log_identity.py`` compares whole logs;
-``tests/test_lip.py`` checks the kernel's LIP functions against :mod:`lipwalk_drake.lip`).
+cosh, sinh; Python's ``min`` and ``max`` as :func:`lipwalk_drake.lip.py_min` and
+:func:`~lipwalk_drake.lip.py_max`): the values are those of the same expressions in Python
+floats (``benchmarks/log_identity.py`` compares whole logs).
 
 Argument layout (float64 vectors):
 
@@ -33,7 +32,16 @@ import numba
 import numpy as np
 
 from lipwalk_drake import model
-from lipwalk_drake.lip import reach_distance, time_to_reach
+from lipwalk_drake.lip import (
+    catch_foothold,
+    orbit_energy,
+    plan_step_core,
+    py_max,
+    py_min,
+    reach_distance,
+    step_length_core,
+    time_to_reach,
+)
 from lipwalk_drake.planar import com_momentum_x
 
 _LINK = model.LINK_LENGTH
@@ -128,21 +136,9 @@ PLAN_STATE_SIZE = len(STATE_FIELDS)
     P_TRANSFER,  # swing.weight_transfer [s]
     P_TRANSFER_MAX,  # swing.weight_transfer_max [s]
     P_TRANSFER_HORIZON,  # swing.transfer_force_horizon [s]
-    P_TWO,  # 2.0, the exponent of lip.plan_step's (trigger_min X) ** 2 (see plan_step)
+    P_TWO,  # 2.0, the exponent lip.plan_step_core squares (trigger_min X) with
 ) = range(29)
 PRM_SIZE = 29
-
-
-@numba.njit(cache=True)
-def _max(a: float, b: float) -> float:
-    """Python's max(a, b): the first unless the second is larger."""
-    return b if b > a else a
-
-
-@numba.njit(cache=True)
-def _min(a: float, b: float) -> float:
-    """Python's min(a, b): the first unless the second is smaller."""
-    return b if b < a else a
 
 
 @numba.njit(cache=True)
@@ -180,53 +176,6 @@ def swing_foot_x(q, stance: int) -> float:
     return right - left if stance == _LEFT else left - right
 
 
-# --- the LIP's closed forms (lipwalk_drake.lip, the same arithmetic) ---------------------------
-
-
-@numba.njit(cache=True)
-def orbit_energy(x: float, xdot: float, y0: float, g: float) -> float:
-    """lip.orbit_energy (eq 3)."""
-    return 0.5 * xdot * xdot - 0.5 * g / y0 * x * x
-
-
-@numba.njit(cache=True)
-def step_length(E: float, X_step: float, e_target: float, z0, g, X, lo, hi) -> float:
-    """lip.step_length (eq 15 clamped by eq 18)."""
-    b = 2.0 * z0 / g * (E - e_target) + X_step * X_step
-    return lo * X if b <= 0.0 else _min(_max(math.sqrt(b), lo * X), hi * X)
-
-
-@numba.njit(cache=True)
-def plan_step(E, x, e_target, z0, g, X, lo, hi, trigger_min, xd, t_left, two):
-    """lip.plan_step (trigger_min NaN: None). ``two`` = 2.0 at run time: Python's ``y ** 2``
-    is libm's pow(y, 2), which is not always y * y (to the last bit); with the exponent not a
-    constant, LLVM calls that same pow instead of folding it into y * y."""
-    a = 2.0 * z0 / g * (E - e_target)
-    L_max = hi * X
-    X_step = X
-    if trigger_min == trigger_min and a + X * X > L_max * L_max:
-        X_step = math.sqrt(_max(L_max * L_max - a, math.pow(trigger_min * X, two)))
-        X_step = _max(X_step, x + 0.02)
-        if t_left > 0.0:
-            tc = math.sqrt(z0 / g)
-            u = t_left / tc
-            X_step = _max(X_step, x * math.cosh(u) + tc * xd * math.sinh(u))
-        X_step = _min(X, X_step)
-    return X_step, step_length(E, X_step, e_target, z0, g, X, lo, hi)
-
-
-@numba.njit(cache=True)
-def catch_foothold(x, xdot, tau, e_catch, l_max, y0, g):
-    """lip.catch_foothold (with lip.lip_state_at)."""
-    tc = math.sqrt(y0 / g)
-    u = _max(tau, 0.0) / tc
-    c, s = math.cosh(u), math.sinh(u)
-    x_t = x * c + tc * xdot * s
-    xd_t = (x / tc) * s + xdot * c
-    l_b = _min(math.sqrt(y0 / g) * math.sqrt(xd_t * xd_t - 2.0 * e_catch), l_max)
-    return x_t - l_b, l_b
-
-
 # --- the planner's update ------------------------------------------------------------------------
 
 
@@ -261,7 +210,7 @@ def _swing_state(s, xs, now, prm):
     t_hold = 0.0
     if s[S_HOLD] > 0.0 or s[S_T_TD] < 0.0:
         since = now - s[S_T_TD] if s[S_T_TD] >= 0.0 else 0.0
-        t_hold = _max(prm[P_TRANSFER] - since, 0.0)
+        t_hold = py_max(prm[P_TRANSFER] - since, 0.0)
     return x_sw, vx_sw, t_hold
 
 
@@ -298,10 +247,10 @@ def _advance_swing_phase(s, xs, x, xd, switch, prm):
     x_sw = swing_foot_x(xs, int(s[S_STANCE]))
     xs0 = s[S_SW_X0]
     xe = X_step + s[S_L_DES]
-    c = _min(_max(sig, 0.0), 1.0)
+    c = py_min(py_max(sig, 0.0), 1.0)
     lag = xs0 + (xe - xs0) * c * c * (3.0 - 2.0 * c) - x_sw
     k = 1.0 - (lag - prm[P_RETIME_LAG]) / prm[P_RETIME_SPAN]
-    k = _min(_max(k, 0.0), 1.0)
+    k = py_min(py_max(k, 0.0), 1.0)
     s[S_RATE] = k
     if k < 1.0:
         s[S_LAG] += prm[P_DT] * (1.0 - k) * xd / span
@@ -364,20 +313,20 @@ def planner_update(state, xs, forces, e_target: float, now: float, prm, out) -> 
         tmt = prm[P_TRIGGER_MIN_TIME]
         if tmt == tmt and s[S_T_TD] >= 0.0:
             t_left = tmt - (now - s[S_T_TD])
-        xs_, ld = plan_step(
+        xs_, ld = plan_step_core(
             e, x, e_target, z0, g, X, lo, hi, prm[P_TRIGGER_MIN], xd, t_left, prm[P_TWO]
         )
         s[S_X_STEP], s[S_L_DES] = xs_, ld
         s[S_E_PLAN] = e
     elif prm[P_REACHABLE] != 0.0 and abs(e - s[S_E_PLAN]) > prm[P_REPLAN_ENERGY]:
-        L = step_length(e, X_step, e_target, z0, g, X, lo, hi)
+        L = step_length_core(e, X_step, e_target, z0, g, X, lo, hi)
         a_sw = prm[P_SWING_ACCEL]
         if a_sw == a_sw and L > s[S_L_DES]:
             x_sw, v_sw, t_hold = _swing_state(s, xs, now, prm)
             t_rem = time_to_reach(x, xd, X_step, z0, g) - t_hold
             if t_rem < math.inf:
-                reach = x_sw + reach_distance(_max(t_rem, 0.0), v_sw, a_sw)
-                L = _max(s[S_L_DES], _min(L, reach - X_step))
+                reach = x_sw + reach_distance(py_max(t_rem, 0.0), v_sw, a_sw)
+                L = py_max(s[S_L_DES], py_min(L, reach - X_step))
         s[S_L_DES] = L
         s[S_E_PLAN] = e
     tmf = prm[P_TRANSFER_MIN_FORCE]
@@ -389,7 +338,7 @@ def planner_update(state, xs, forces, e_target: float, now: float, prm, out) -> 
             hor = prm[P_TRANSFER_HORIZON]
             if hor > 0.0:
                 fz_ahead = fz + (fz - s[S_STANCE_FZ]) * (hor / prm[P_DT])
-            loaded = _min(fz, fz_ahead) >= tmf
+            loaded = py_min(fz, fz_ahead) >= tmf
             if since >= prm[P_TRANSFER_MAX] or (since >= prm[P_TRANSFER] and loaded):
                 s[S_HOLD] = 0.0
         s[S_STANCE_FZ] = fz

@@ -31,6 +31,7 @@ import numpy as np
 from lipwalk_drake import model
 from lipwalk_drake.control import planner_law as pl
 from lipwalk_drake.control.law import TGT_BLOCKS
+from lipwalk_drake.lip import py_max
 from lipwalk_drake.planar import com_momentum_x
 from lipwalk_drake.swing import catch_swing, landing_guard, swing_paper, swing_smooth_from
 
@@ -124,7 +125,7 @@ def swing_targets(xs, plan, now: float, prm, out) -> None:
         if speed == speed:
             # Constant landing speed: slope = v_land / xdot at the trigger (eq 3/4).
             v2 = 2.0 * plan[pl.S_E_PLAN] + g / z0 * X_step * X_step
-            slope = speed / math.pow(pl._max(v2, 0.09), prm[P_HALF])
+            slope = speed / math.pow(py_max(v2, 0.09), prm[P_HALF])
         xw, xw1, xw2, yw, yw1, yw2 = swing_smooth_from(
             x, x_start, X_step, L_des, h, xs0, plan[pl.S_SW_Y0], depth, slope
         )
