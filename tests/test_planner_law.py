@@ -99,7 +99,7 @@ def test_every_setting_is_set_and_off_settings_are_nan() -> None:
         plant, cfg.planner, cfg.swing, cfg.lip, model.table2_positions(), 0.001, cfg.swing_accel
     )
     prm = sys._prm
-    off = {pl.P_FREEZE, pl.P_TRIGGER_MIN_TIME}  # null in this scenario
+    off = {pl.P_FREEZE, pl.P_TRIGGER_MIN_TIME, pl.P_DROP}  # null in this scenario
     assert all(math.isnan(prm[i]) == (i in off) for i in range(pl.PRM_SIZE))
     assert prm[pl.P_TWO] == 2.0 and prm[pl.P_Z0] == cfg.lip.z0
 

@@ -160,3 +160,23 @@ def test_catch_step_recovers_an_early_backward_push():
     assert j["peak_torque"] <= scenario.controller.torque_limit + 1e-9
     off = run(load_scenario("paper_edes0", [*common, "planner.catch_step=false"]), progress=False)
     assert off.fell
+
+
+def test_drop_landing_recovers_a_late_forward_push_on_a_high_friction_floor():
+    """Issue 11: on a mu = 0.8 floor a 100 N x 0.1 s forward push late in a step (2.32 s, phase
+    0.85 of the step from 2.03 s) raises the orbit energy beyond what the longest step and the
+    closest trigger can remove, and the gait runs away. With planner.drop_slope the COM
+    descends into the next landing and the new leg's collision takes the excess: the robot
+    walks on meeting every target; without it it falls."""
+    push = "pushes=[{force_x: 100.0, force_z: 0.0, start: 2.32, duration: 0.1}]"
+    common = ["contact.mu=0.8", push, "output.meshcat=false"]
+    scenario = load_scenario("paper_edes05", [*common, "planner.drop_slope=0.2"])
+    r = run(scenario, progress=False)
+    assert not r.fell, f"fell at {r.fall_time} s ({r.fall_cause})"
+    j = metrics.judge_walk(r.arrays, scenario.contact.mu, scenario.planner.e_des, model.FOOT_RADIUS)
+    assert abs(j["energy_error"]) <= 0.15, j["energy_steps"]
+    assert j["max_slip"] < 0.002
+    assert j["peak_ratio"] <= scenario.contact.mu, j["peak_ratio"]
+    assert j["peak_torque"] <= scenario.controller.torque_limit + 1e-9
+    off = run(load_scenario("paper_edes05", common), progress=False)
+    assert off.fell

@@ -19,6 +19,7 @@ PAPER_PLANNER = {
     "measured_prev_step": False,  # L' is the L_des the last step was planned with
     "catch_step": False,
     "reachable_replan": False,  # nothing re-planned after a freeze (there is none)
+    "drop_slope": None,  # the COM height never moves: the paper's LIP
 }
 PAPER_SWING = {
     "shape": "paper",

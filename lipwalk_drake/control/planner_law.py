@@ -75,7 +75,13 @@ _LEFT = model.LEFT
     S_CATCH_VY0,
     S_CATCH_FOOT,
     S_POST_CATCH,
-) = range(24)
+    S_RISE,
+    S_DROP,
+    S_DROP_X,
+    S_DROP_Q,
+    S_Z_TD,
+    S_X_TD,
+) = range(30)
 #: The state's layout as these indices read it: checked against
 #: lipwalk_drake.systems.ports.PLAN_STATE_FIELDS by the planner system at import.
 STATE_FIELDS = (
@@ -103,6 +109,12 @@ STATE_FIELDS = (
     "catch_vy0_S",
     "catch_foot_S",
     "post_catch",
+    "rise",
+    "drop",
+    "drop_x_S",
+    "drop_slope",
+    "td_height",
+    "td_x_S",
 )
 PLAN_STATE_SIZE = len(STATE_FIELDS)
 
@@ -137,8 +149,9 @@ PLAN_STATE_SIZE = len(STATE_FIELDS)
     P_TRANSFER_MAX,  # swing.weight_transfer_max [s]
     P_TRANSFER_HORIZON,  # swing.transfer_force_horizon [s]
     P_TWO,  # 2.0, the exponent lip.plan_step_core squares (trigger_min X) with
-) = range(29)
-PRM_SIZE = 29
+    P_DROP,  # planner.drop_slope: the drop landing's steepest descent slope [-] (NaN: off)
+) = range(30)
+PRM_SIZE = 30
 
 
 @numba.njit(cache=True)
@@ -187,6 +200,63 @@ def lip_point(xs, foot_x: float, foot_z: float, prm):
         return xs[_QX] - foot_x, xs[_NQ + _QX], math.nan
     cx, _, cvx, _, ly = com_momentum_x(xs, foot_x, foot_z)
     return cx - foot_x, ly / (prm[P_MASS] * prm[P_Z0]), cvx
+
+
+@numba.njit(cache=True)
+def com_z(xs) -> float:
+    """The whole-body COM's height, world [m]."""
+    return com_momentum_x(xs, 0.0, 0.0)[1]
+
+
+@numba.njit(cache=True)
+def drop_lip_point(xs, foot_x: float, foot_z: float, prm):
+    """(x, xdot) of the COM in S while its height moves (a drop landing's descent or the rise
+    after it): xdot = (L_y / m + x zdot) / z, which is L_y / (m z0) at constant height z0."""
+    cx, cz, _, cvz, ly = com_momentum_x(xs, foot_x, foot_z)
+    x = cx - foot_x
+    return x, (ly / prm[P_MASS] + x * cvz) / (cz - foot_z)
+
+
+@numba.njit(cache=True)
+def drop_slope(e, X_step, L, e_target, z0, g, x_d, q_max) -> float:
+    """The descent slope q [-] of a drop landing that brings the orbit energy about the next
+    foot, a step L [m] ahead of the trigger X_step [m], to ``e_target`` [J/kg] from this
+    stance's ``e`` [J/kg], at most ``q_max``.
+
+    The COM reaches the trigger at xdot_X^2 = 2 e + g X_step^2 / z0 (eq 3) descending at slope
+    -q, and rises after the touchdown at slope p = c q, c = (X_step - x_d) / L (the descent
+    from x_d is q (X_step - x_d) / 2 deep, regained over L). The new leg, along
+    d = (-L, z0) / l, stops the velocity's component along it: the horizontal speed keeps
+    1 - kappa, kappa = |d_x| (p + q) / (d_z + p |d_x|); kappa from the target,
+    (1 - kappa)^2 xdot_X^2 = 2 e_target + g L^2 / z0, gives q."""
+    v2 = 2.0 * e + g * X_step * X_step / z0
+    want = 2.0 * e_target + g * L * L / z0
+    if v2 <= want or L <= 0.0:
+        return 0.0
+    kappa = 1.0 - math.sqrt(want / v2)
+    ell = math.sqrt(L * L + z0 * z0)
+    dx, dz = L / ell, z0 / ell
+    c = py_max(X_step - x_d, 0.0) / L
+    den = dx * (c + 1.0 - kappa * c)
+    if den <= 0.0:
+        return q_max
+    return py_min(kappa * dz / den, q_max)
+
+
+@numba.njit(cache=True)
+def _decide_drop(s, e, x, X_step, L, e_target, z0, g, saturated: bool, q_max) -> None:
+    """While the step is clamped (the energy cannot come down to the target by its length),
+    descend into a drop landing from x (at least from over the foot) at the slope that brings
+    the energy to the target (:func:`drop_slope`); a descent once begun runs on, its slope
+    re-planned with the step."""
+    if s[S_CATCH] > 0.0:
+        return
+    if s[S_DROP] <= 0.0:
+        if not saturated:
+            return
+        s[S_DROP] = 1.0
+        s[S_DROP_X] = py_max(x, 0.0)
+    s[S_DROP_Q] = drop_slope(e, X_step, L, e_target, z0, g, s[S_DROP_X], q_max)
 
 
 @numba.njit(cache=True)
@@ -302,10 +372,19 @@ def planner_update(state, xs, forces, e_target: float, now: float, prm, out) -> 
         s[S_SW_Y0] = oz - nz
         s[S_CATCH] = 0.0
         s[S_POST_CATCH] = 1.0 if catching else 0.0
+        if prm[P_DROP] == prm[P_DROP]:
+            s[S_RISE] = s[S_DROP]
+            s[S_DROP] = 0.0
+            s[S_DROP_Q] = 0.0
+            s[S_Z_TD] = com_z(xs) - nz
+            s[S_X_TD] = x
     elif s[S_POST_CATCH] > 0.0 and x < s[S_X_START]:
         s[S_X_START] = x
     x_start = s[S_X_START]
     ph = (x - x_start) / (X - x_start) if X > x_start else 1.0
+    drop_on = prm[P_DROP] == prm[P_DROP]
+    if drop_on and (s[S_RISE] > 0.0 or s[S_DROP] > 0.0):
+        x, xd = drop_lip_point(xs, s[S_FOOT_X], s[S_FOOT_Z], prm)
     e = orbit_energy(x, xd, z0, g)
     freeze = prm[P_FREEZE]
     if switch or freeze != freeze or ph < freeze:
@@ -318,8 +397,11 @@ def planner_update(state, xs, forces, e_target: float, now: float, prm, out) -> 
         )
         s[S_X_STEP], s[S_L_DES] = xs_, ld
         s[S_E_PLAN] = e
+        if drop_on:
+            _decide_drop(s, e, x, xs_, ld, e_target, z0, g, ld >= hi * X, prm[P_DROP])
     elif prm[P_REACHABLE] != 0.0 and abs(e - s[S_E_PLAN]) > prm[P_REPLAN_ENERGY]:
         L = step_length_core(e, X_step, e_target, z0, g, X, lo, hi)
+        L_want = L
         a_sw = prm[P_SWING_ACCEL]
         if a_sw == a_sw and L > s[S_L_DES]:
             x_sw, v_sw, t_hold = _swing_state(s, xs, now, prm)
@@ -329,6 +411,9 @@ def planner_update(state, xs, forces, e_target: float, now: float, prm, out) -> 
                 L = py_max(s[S_L_DES], py_min(L, reach - X_step))
         s[S_L_DES] = L
         s[S_E_PLAN] = e
+        if drop_on:
+            sat = L_want >= hi * X
+            _decide_drop(s, e, x, X_step, L, e_target, z0, g, sat, prm[P_DROP])
     tmf = prm[P_TRANSFER_MIN_FORCE]
     if tmf == tmf:
         fz = forces[2 * int(s[S_STANCE]) + 1]

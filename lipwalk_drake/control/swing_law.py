@@ -60,8 +60,9 @@ _Y, _XS, _YS = 1, 2, 3  # task rows: height, swing x, swing y
     P_CATCH_TIME,  # a catch step's swing duration [s]
     P_CATCH_SPEED,  # swing.catch_landing_speed [m/s]
     P_HALF,  # 0.5, the exponent of the source's ``max(v2, 0.09) ** 0.5`` (libm's pow)
-) = range(17)
-PRM_SIZE = 17
+    P_DROP,  # planner.drop_slope [-] (NaN: off)
+) = range(18)
+PRM_SIZE = 18
 
 
 @numba.njit(cache=True)
@@ -71,6 +72,36 @@ def phase_state(xs, foot_x: float, com: bool):
         return xs[_QX] - foot_x, xs[_NQ + _QX]
     cx, _, cvx, _, _ = com_momentum_x(xs, 0.0, 0.0)
     return cx - foot_x, cvx
+
+
+@numba.njit(cache=True)
+def _height_targets(xs, plan, z0: float, q: float, out) -> None:
+    """The COM height target (in S, ``z0`` the constant one) of a drop landing
+    (planner.drop_slope) with its slope terms, a function of the COM's x in S. After a drop
+    touchdown (``rise``): z0 - d (x / x_td)^2 for x_td <= x <= 0, d the COM's height below z0
+    at the touchdown, so it is back at z0 over the foot with zero slope. While a drop descends
+    (``drop``) from x_d: z0 - q (x - x_d)^2 / (2 (X_step - x_d)), which reaches the trigger
+    descending at slope -q (``q`` the planner's drop_slope state)."""
+    x = phase_state(xs, plan[pl.S_FOOT_X], True)[0]
+    z, z1, z2 = z0, 0.0, 0.0
+    xt = plan[pl.S_X_TD]
+    if plan[pl.S_RISE] > 0.0 and x < 0.0 and xt < 0.0:
+        d = z0 - plan[pl.S_Z_TD]
+        u = py_max(x, xt)
+        z = z0 - d * (u / xt) * (u / xt)
+        if x >= xt:
+            z1 = -2.0 * d * u / (xt * xt)
+            z2 = -2.0 * d / (xt * xt)
+    xd0 = plan[pl.S_DROP_X]
+    span = plan[pl.S_X_STEP] - xd0
+    if plan[pl.S_DROP] > 0.0 and x > xd0 and span > 1e-3:
+        w = x - xd0
+        z = z - q * w * w / (2.0 * span)
+        z1 = z1 - q * w / span
+        z2 = z2 - q / span
+    out[_PD + _Y] = z
+    out[_D1 + _Y] = z1
+    out[_D2 + _Y] = z2
 
 
 @numba.njit(cache=True)
@@ -90,6 +121,8 @@ def swing_targets(xs, plan, now: float, prm, out) -> None:
             x = x - lag * (X_step - x_start)
             xd, xdd = kap * xd, kap * xdd
     out[_PD + _Y] = height
+    if prm[P_DROP] == prm[P_DROP] and (plan[pl.S_RISE] > 0.0 or plan[pl.S_DROP] > 0.0):
+        _height_targets(xs, plan, height, plan[pl.S_DROP_Q], out)
     t_td = plan[pl.S_T_TD]
     in_transfer = t_td >= 0.0 and now - t_td < prm[P_TRANSFER]
     if in_transfer or plan[pl.S_HOLD] > 0.0:

@@ -175,6 +175,7 @@ def _kernel_settings(
         k.P_TRANSFER_MAX: swing.weight_transfer_max,
         k.P_TRANSFER_HORIZON: swing.transfer_force_horizon,
         k.P_TWO: 2.0,
+        k.P_DROP: opt(planner.drop_slope),
     }
     if len(values) != k.PRM_SIZE:
         raise RuntimeError("planner settings: not every planner_law.P_* index is set")

@@ -49,6 +49,12 @@ PLAN_STATE_FIELDS = (
     "catch_vy0_S",  # its y velocity [m/s]
     "catch_foot_S",  # catch foothold x in S, re-planned every tick (lip.catch_foothold) [m]
     "post_catch",  # 1 in a stance that began with a catch touchdown [-]
+    "rise",  # 1 in a stance begun by a drop landing: its COM rises back (planner.drop_slope)
+    "drop",  # 1 while this stance's COM descends into a drop landing [-]
+    "drop_x_S",  # the LIP point's x in S where that descent began [m]
+    "drop_slope",  # the slope the descent reaches the trigger with, dz/dx [-]
+    "td_height",  # the COM's height above the stance foot point at this stance's touchdown [m]
+    "td_x_S",  # the LIP point's x in S at this stance's touchdown [m]
 )
 PLAN_STATE_SIZE = len(PLAN_STATE_FIELDS)
 

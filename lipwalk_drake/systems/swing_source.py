@@ -47,7 +47,11 @@ if swing_law.TARGETS_SIZE != TASK_TARGETS_SIZE:
 
 
 def _kernel_settings(
-    swing: SwingConfig, lip_model: LipModel, height_target: float, catch_time: float
+    swing: SwingConfig,
+    lip_model: LipModel,
+    height_target: float,
+    catch_time: float,
+    drop_slope: float | None = None,
 ) -> np.ndarray:
     """The compiled targets' settings vector (:data:`swing_law.PRM_SIZE`; NaN: off)."""
     k = swing_law
@@ -70,6 +74,7 @@ def _kernel_settings(
         k.P_CATCH_TIME: catch_time,
         k.P_CATCH_SPEED: swing.catch_landing_speed,
         k.P_HALF: 0.5,
+        k.P_DROP: nan if drop_slope is None else drop_slope,
     }
     if len(values) != k.PRM_SIZE:
         raise RuntimeError("swing settings: not every swing_law.P_* index is set")
@@ -105,6 +110,7 @@ class SwingTrajectorySource(LeafSystem):
         height_target: the vertical task's target over the stance foot [m] (the COM height
             or the hip height H of eq 20, by controller.height_task).
         catch_time: a catch step's swing duration [s] (planner.catch_time).
+        drop_slope: planner.drop_slope [-] (None: off).
     """
 
     def __init__(
@@ -114,10 +120,11 @@ class SwingTrajectorySource(LeafSystem):
         lip_model: LipModel,
         height_target: float,
         catch_time: float,
+        drop_slope: float | None = None,
     ) -> None:
         super().__init__()
         self.set_name("swing_trajectory")
-        self._prm = _kernel_settings(swing, lip_model, height_target, catch_time)
+        self._prm = _kernel_settings(swing, lip_model, height_target, catch_time, drop_slope)
         self._state_in = self.DeclareVectorInputPort("plant_state", 2 * model.NQ)
         self._plan_in = self.DeclareVectorInputPort("planner_state", PLAN_STATE_SIZE)
         deps = {self._state_in.ticket(), self._plan_in.ticket(), self.time_ticket()}

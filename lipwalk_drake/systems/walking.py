@@ -60,7 +60,14 @@ def add_walking_controller(
         LipFootPlacementPlanner(plant, cfg.planner, cfg.swing, cfg.lip, q0, dt, cfg.swing_accel)
     )
     swing = builder.AddSystem(
-        SwingTrajectorySource(plant, cfg.swing, cfg.lip, cfg.height_target, cfg.planner.catch_time)
+        SwingTrajectorySource(
+            plant,
+            cfg.swing,
+            cfg.lip,
+            cfg.height_target,
+            cfg.planner.catch_time,
+            cfg.planner.drop_slope,
+        )
     )
     ctrl = builder.AddSystem(
         TaskSpaceController(plant, cfg.controller, cfg.lip, cfg.swing.weight_transfer, dt)
