@@ -15,13 +15,16 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from pathlib import Path
+from typing import TYPE_CHECKING
 
 import numpy as np
-from matplotlib.figure import Figure
 
 from lipwalk_drake import lip, model
 from lipwalk_drake.analysis.sweep.grid import direction_angle
 from lipwalk_drake.analysis.sweep.physical import LANDINGS, capped_points, physical_bound
+
+if TYPE_CHECKING:  # matplotlib is imported where a figure is drawn: a sweep's workers never do
+    from matplotlib.figure import Figure
 
 __all__ = ["bound_magnitude", "mark_capped", "plot_sweep", "sweep_figures"]
 
@@ -85,6 +88,7 @@ def sweep_figures(
     ``basin_impacts``), named in the legend. Colour: steps until the energy is back (fell: red,
     no recovery: grey)."""
     from matplotlib.colors import ListedColormap
+    from matplotlib.figure import Figure
 
     figures: dict[str, Figure] = {}
     by_e: dict[str, list[dict]] = {}
