@@ -1,4 +1,4 @@
-# The drop landing (planner.drop_slope, off by default): a late forward push on a floor with
+# The drop landing (planner.drop_slope, on where mu > mu_plan): a late forward push on a floor with
 # more friction than the plan counts on. Without the drop this push makes the gait run away
 # (it falls at 3.3 s); with it the COM descends into the next landing and the new leg's
 # collision takes the excess energy (docs/history.md, "The drop landing").

@@ -185,26 +185,26 @@ class PlannerConfig:
     # the new foot; from there one shortest forward step (0.6 X) brings the energy back to
     # ~0.12 J/kg (eq 6), near the e_floor target.
     catch_energy: float = -0.05
-    # Drop landing: the steepest slope q [-] the COM may descend into a landing at [null: no
-    # drop; off by default, measured below]. Once a step had to be clamped at its longest
+    # Drop landing: the steepest slope q [-] the COM may descend into a landing at [null: the
+    # COM height never moves]. Once a step had to be clamped at its longest
     # (com_step_max_ratio X) and the LIP's step, trigger included, cannot bring the orbit
     # energy down to the target, the COM height target descends from over the foot to the
-    # trigger along a parabola that arrives at slope -q, and the next stance's rises back to
-    # com_height over its foot. At the touchdown the new leg turns the COM velocity from slope
-    # -q to +q with an impulse along itself and takes 2 q |d_x| / (d_z + q |d_x|) of the
-    # horizontal speed (d the leg's direction; 12 % at q = 0.2): a rimless wheel's collision,
-    # where the LIP's longest step removes ~0.07 J/kg. q is the smallest slope that brings the
-    # energy to the target (control.planner_law.drop_slope), at most this. 0.2: the descent of
-    # the physical basin's recovering motions (the COM comes down at -0.24 to -0.27 m/s at
-    # 1.2-1.3 m/s, a 2 cm drop; docs/basin.md). Used only on a floor with more friction than
-    # the plan counts on (contact.mu > mu_plan): the collision thrusts along the landing leg at
-    # the LIP touchdown's own ratio L/z0 = 0.35 while the ground stops the landing foot, and
-    # mu_plan keeps only 12 % beyond that ratio (at mu = 0.4 the eight paper cases slid
-    # 2.4-20 mm with it). With the COM LIP and the COM height task only. Off by default: it
-    # turns most late forward pushes from falls into walks (mu 0.8, 100 N, 20 phases: 8 -> 19
-    # walk on, 8 -> 11 also without sliding) but its landings still slide where the foot lands
-    # at speed, and on the held-out suites it is even (docs/history.md, "The drop landing").
-    drop_slope: float | None = completion(None, paper=None)
+    # trigger along a parabola that arrives at slope -q. After the touchdown the COM goes on
+    # along that path through the weight transfer (the landing foot comes to rest first), then
+    # rises back to com_height over its foot: the new leg turns the COM velocity upward with an
+    # impulse along itself and takes 2 q |d_x| / (d_z + q |d_x|) of the horizontal speed (d the
+    # leg's direction; ~12 % at q = 0.2): a rimless wheel's collision, where the LIP's longest
+    # step removes ~0.07 J/kg. q is the smallest slope that brings the energy to the target
+    # (control.planner_law.drop_slope), at most this. 0.2: the descent of the physical basin's
+    # recovering motions (the COM comes down at -0.24 to -0.27 m/s at 1.2-1.3 m/s, a 2 cm
+    # drop; docs/basin.md). Used only on a floor with more friction than the plan counts on
+    # (contact.mu > mu_plan): the collision thrusts along the landing leg at the LIP
+    # touchdown's own ratio L/z0 = 0.35, and mu_plan keeps only 12 % beyond that ratio (at
+    # mu = 0.4 the eight paper cases slid 2.4-20 mm with it), so the paper's cases run without
+    # it; on such floors it spends friction beyond mu_design. With the COM LIP and the COM
+    # height task only. Measured on held-out suites 2038-2040: 238 -> 240 of 254 pass, falls
+    # 8 -> 2 (docs/history.md, "The drop landing").
+    drop_slope: float | None = completion(0.2, paper=None)
 
 
 @dc.dataclass

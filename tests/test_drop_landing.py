@@ -131,20 +131,24 @@ def test_the_slope_terms_are_the_curves_derivatives(fields: dict) -> None:
         assert z2 == pytest.approx((z1p - z1m) / (2 * h), abs=1e-4)
 
 
-def test_off_by_default_and_nan_in_both_kernels() -> None:
-    """planner.drop_slope is null by default: both kernels' settings hold NaN, and the planner
-    never sets the rise or drop flags."""
+def test_on_by_default_and_nan_in_both_kernels_where_it_is_off() -> None:
+    """planner.drop_slope is 0.2 by default; where it is off (the paper's mu = 0.4 floor, see
+    the next test) both kernels' settings hold NaN, so the planner never sets its flags."""
     from lipwalk_drake.control_config import walking_config
     from lipwalk_drake.scenario import load_scenario
+    from lipwalk_drake.systems.planner import _kernel_settings as planner_settings
     from lipwalk_drake.systems.swing_source import _kernel_settings as swing_settings
 
     sc = load_scenario("paper_edes05")
-    assert sc.planner.drop_slope is None
-    cfg = walking_config(sc.planner, sc.swing, sc.controller, sc.contact.mu)
-    prm = swing_settings(cfg.swing, cfg.lip, cfg.height_target, cfg.planner.catch_time)
-    assert math.isnan(prm[sl.P_DROP])
-    on = swing_settings(cfg.swing, cfg.lip, cfg.height_target, cfg.planner.catch_time, 0.2)
-    assert on[sl.P_DROP] == 0.2
+    assert sc.planner.drop_slope == 0.2
+    for mu, on in ((0.4, False), (0.8, True)):
+        cfg = walking_config(sc.planner, sc.swing, sc.controller, mu)
+        prm = swing_settings(
+            cfg.swing, cfg.lip, cfg.height_target, cfg.planner.catch_time, cfg.planner.drop_slope
+        )
+        assert math.isnan(prm[sl.P_DROP]) != on
+        p = planner_settings(cfg.planner, cfg.swing, cfg.lip, 38.9, 0.001, cfg.swing_accel)
+        assert math.isnan(p[pl.P_DROP]) != on
 
 
 def test_used_only_on_floors_with_more_friction_than_the_plan_counts_on() -> None:
@@ -169,3 +173,15 @@ def test_a_bad_slope_is_rejected_with_its_field() -> None:
 
     with pytest.raises(ValueError, match="planner.drop_slope"):
         load_scenario("paper_edes05", ["planner.drop_slope=-0.1"])
+
+
+def test_inside_the_weight_transfer_the_com_goes_on_along_its_landing_path() -> None:
+    """After a drop touchdown the rise waits for the weight transfer (the landing foot comes to
+    rest before the new leg thrusts): until then the target continues the landing's line."""
+    plan = _plan(S_RISE=1.0, S_HOLD=1.0, S_X_TD=-0.2, S_Z_TD=Z0 - 0.02, S_TD_SLOPE=-0.2)
+    for x in (-0.2, -0.18, -0.15):
+        z, z1, z2 = _targets(x, plan)
+        assert z == pytest.approx(Z0 - 0.02 - 0.2 * (x + 0.2))
+        assert (z1, z2) == pytest.approx((-0.2, 0.0))
+    plan[pl.S_HOLD] = 0.0  # transfer over: the rise from where it ended
+    assert _targets(0.0, plan) == pytest.approx((Z0, 0.0, 0.0))

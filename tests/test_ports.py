@@ -50,6 +50,7 @@ PLAN_STATE_INDEX = {
     "drop_slope": 27,
     "td_height": 28,
     "td_x_S": 29,
+    "td_slope": 30,
 }
 #: The swing source's ``targets`` as documented: [P_des (4), Pdot_des (4), Pddot_des (4),
 #: dP_des/dx (4), d2P_des/dx2 (4), landing guard (2)], task order [theta, y_height, x_swing,
@@ -107,7 +108,7 @@ def test_views_are_pydrake_named_views_sized_as_the_ports(systems):
     assert issubclass(PlanState, NamedViewBase) and issubclass(TaskTargets, NamedViewBase)
     assert PlanState.get_fields() == PLAN_STATE_FIELDS
     assert TaskTargets.get_fields() == TASK_TARGET_FIELDS
-    assert len(PLAN_STATE_FIELDS) == PLAN_STATE_SIZE == 30
+    assert len(PLAN_STATE_FIELDS) == PLAN_STATE_SIZE == 31
     assert len(TASK_TARGET_FIELDS) == TASK_TARGETS_SIZE == 26
     assert planner.GetOutputPort("planner_state").size() == PLAN_STATE_SIZE
     assert planner.num_discrete_state_groups() == 1
@@ -123,14 +124,14 @@ def test_views_are_pydrake_named_views_sized_as_the_ports(systems):
 
 def test_plan_state_fields_read_and_write_the_documented_index():
     assert set(PLAN_STATE_INDEX) == set(PLAN_STATE_FIELDS)
-    for container in (np.arange(30.0), np.arange(30.0).tolist()):
+    for container in (np.arange(31.0), np.arange(31.0).tolist()):
         view = PlanState(container)
         for name, i in PLAN_STATE_INDEX.items():
             assert getattr(view, name) == i
             setattr(view, name, 100.0 + i)
             assert container[i] == 100.0 + i
     # over a log transposed to (fields, samples): each field is its column
-    log = np.arange(3 * 30.0).reshape(3, 30)
+    log = np.arange(3 * 31.0).reshape(3, 31)
     np.testing.assert_array_equal(PlanState(log.T).L_des, log[:, 5])
 
 
@@ -155,13 +156,13 @@ def test_task_target_fields_and_blocks_read_the_documented_index():
 
 
 def test_views_reject_unknown_names_and_wrong_sizes():
-    view = PlanState(np.zeros(30))
+    view = PlanState(np.zeros(31))
     with pytest.raises(AttributeError):
         view.L_dse = 0.2
     with pytest.raises(AttributeError):
         view.L_dse  # noqa: B018
     with pytest.raises(ValueError):
-        PlanState(np.zeros(29))
+        PlanState(np.zeros(30))
     with pytest.raises(ValueError):
         TaskTargets(np.zeros(20))
     values = [0.0] * 26

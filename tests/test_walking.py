@@ -131,9 +131,11 @@ def test_paper_mode_falls_within_a_fifth_of_a_second(name):
 @pytest.mark.parametrize("mu", [0.6, 1.0])
 def test_more_friction_walks_with_more_margin(mu):
     """Issue 11 / 14 item 5: a floor with more friction than the plan counts on
-    (planner.mu_design) walks the paper's push case meeting every target, and the stance foot
-    never asks for more than the plan's friction, |Fx|/Fz <= mu_design: the margin to the
-    floor's cone grows with mu."""
+    (planner.mu_design) walks the paper's push case meeting every target, and the margin to
+    the floor's cone, 1 - max |Fx| / (mu Fz), is larger than on the paper's mu = 0.4 floor.
+    (The drop landing spends friction beyond mu_design there, so |Fx|/Fz itself may pass it:
+    0.50 at mu 0.6, 0.64 at mu 1.0; before the drop landing this test asked |Fx|/Fz <=
+    mu_design.)"""
     scenario = load_scenario("paper_edes05", [f"contact.mu={mu}", "output.meshcat=false"])
     r = run(scenario, progress=False)
     assert not r.fell, f"fell at {r.fall_time} s ({r.fall_cause})"
@@ -141,7 +143,8 @@ def test_more_friction_walks_with_more_margin(mu):
     assert abs(j["energy_error"]) <= 0.15, j["energy_steps"]
     assert j["max_slip"] < 0.002
     assert j["peak_torque"] <= scenario.controller.torque_limit + 1e-9
-    assert j["peak_ratio"] <= scenario.planner.mu_design, j["peak_ratio"]
+    base = _judge("edes05")  # the same push on the paper's floor
+    assert 1.0 - j["peak_ratio"] / mu > 1.0 - base["peak_ratio"] / 0.4, j["peak_ratio"]
 
 
 def test_catch_step_recovers_an_early_backward_push():
@@ -178,5 +181,5 @@ def test_drop_landing_recovers_a_late_forward_push_on_a_high_friction_floor():
     assert j["max_slip"] < 0.002
     assert j["peak_ratio"] <= scenario.contact.mu, j["peak_ratio"]
     assert j["peak_torque"] <= scenario.controller.torque_limit + 1e-9
-    off = run(load_scenario("paper_edes05", common), progress=False)
+    off = run(load_scenario("paper_edes05", [*common, "planner.drop_slope=null"]), progress=False)
     assert off.fell

@@ -88,7 +88,10 @@ def test_the_completions_are_exactly_the_fields_with_a_paper_value():
 
 
 def test_completed_mode_takes_each_setting_as_set():
-    s = _load(*AWAY, "planner.freeze_phase=null", "controller.friction_margin=null")
+    # (on mu > mu_design, where the drop landing is not switched off: test_drop_landing.py)
+    s = _load(
+        *AWAY, "planner.freeze_phase=null", "controller.friction_margin=null", "contact.mu=0.8"
+    )
     cfg = walking_config_of(s)
     assert (cfg.planner, cfg.swing, cfg.controller) == (s.planner, s.swing, s.controller)
     assert cfg.planner.freeze_phase is None and cfg.controller.friction_margin is None

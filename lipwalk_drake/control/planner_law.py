@@ -81,7 +81,8 @@ _LEFT = model.LEFT
     S_DROP_Q,
     S_Z_TD,
     S_X_TD,
-) = range(30)
+    S_TD_SLOPE,
+) = range(31)
 #: The state's layout as these indices read it: checked against
 #: lipwalk_drake.systems.ports.PLAN_STATE_FIELDS by the planner system at import.
 STATE_FIELDS = (
@@ -115,6 +116,7 @@ STATE_FIELDS = (
     "drop_slope",
     "td_height",
     "td_x_S",
+    "td_slope",
 )
 PLAN_STATE_SIZE = len(STATE_FIELDS)
 
@@ -376,8 +378,10 @@ def planner_update(state, xs, forces, e_target: float, now: float, prm, out) -> 
             s[S_RISE] = s[S_DROP]
             s[S_DROP] = 0.0
             s[S_DROP_Q] = 0.0
-            s[S_Z_TD] = com_z(xs) - nz
+            cx_, cz_, cvx_, cvz_, _ = com_momentum_x(xs, nx, nz)
+            s[S_Z_TD] = cz_ - nz
             s[S_X_TD] = x
+            s[S_TD_SLOPE] = cvz_ / cvx_ if cvx_ > 0.1 else 0.0
     elif s[S_POST_CATCH] > 0.0 and x < s[S_X_START]:
         s[S_X_START] = x
     x_start = s[S_X_START]
@@ -426,6 +430,11 @@ def planner_update(state, xs, forces, e_target: float, now: float, prm, out) -> 
             loaded = py_min(fz, fz_ahead) >= tmf
             if since >= prm[P_TRANSFER_MAX] or (since >= prm[P_TRANSFER] and loaded):
                 s[S_HOLD] = 0.0
+                if s[S_RISE] > 0.0:
+                    # the rise starts where the transfer ends, the landing foot at rest
+                    cx_, cz_, _, _, _ = com_momentum_x(xs, s[S_FOOT_X], s[S_FOOT_Z])
+                    s[S_X_TD] = cx_ - s[S_FOOT_X]
+                    s[S_Z_TD] = cz_ - s[S_FOOT_Z]
         s[S_STANCE_FZ] = fz
     if prm[P_CATCH_STEP] != 0.0:
         _catch(s, xs, x, xd, switch, now, prm)

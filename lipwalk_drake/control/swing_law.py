@@ -85,7 +85,11 @@ def _height_targets(xs, plan, z0: float, q: float, out) -> None:
     x = phase_state(xs, plan[pl.S_FOOT_X], True)[0]
     z, z1, z2 = z0, 0.0, 0.0
     xt = plan[pl.S_X_TD]
-    if plan[pl.S_RISE] > 0.0 and x < 0.0 and xt < 0.0:
+    if plan[pl.S_RISE] > 0.0 and plan[pl.S_HOLD] > 0.0:
+        # inside the weight transfer the COM goes on along its landing path
+        k = plan[pl.S_TD_SLOPE]
+        z, z1 = plan[pl.S_Z_TD] + k * (x - xt), k
+    elif plan[pl.S_RISE] > 0.0 and x < 0.0 and xt < 0.0:
         d = z0 - plan[pl.S_Z_TD]
         u = py_max(x, xt)
         z = z0 - d * (u / xt) * (u / xt)

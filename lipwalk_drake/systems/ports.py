@@ -55,6 +55,7 @@ PLAN_STATE_FIELDS = (
     "drop_slope",  # the slope the descent reaches the trigger with, dz/dx [-]
     "td_height",  # the COM's height above the stance foot point at this stance's touchdown [m]
     "td_x_S",  # the LIP point's x in S at this stance's touchdown [m]
+    "td_slope",  # the COM path's slope dz/dx at this stance's touchdown [-]
 )
 PLAN_STATE_SIZE = len(PLAN_STATE_FIELDS)
 
