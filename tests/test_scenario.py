@@ -232,8 +232,11 @@ def test_any_floor_friction_is_a_valid_scenario(mu):
 
 def test_more_friction_leaves_the_plan_as_it_is():
     """The plan counts on min(mu, mu_design): above it the walking settings are the ones at
-    mu_design (same trigger, clamps and friction the controller's limit scales with); below
-    it, the trigger shrinks in proportion (eq 11)."""
+    mu_design (same trigger, clamps and friction the controller's limit scales with) but for
+    the drop landing, which spends the friction the plan does not count on (on above
+    mu_design, off at or below it); below it, the trigger shrinks in proportion (eq 11)."""
+    import dataclasses as dc
+
     from lipwalk_drake.scenario import walking_config_of
 
     def settings(mu):
@@ -243,8 +246,11 @@ def test_more_friction_leaves_the_plan_as_it_is():
 
     base = settings(0.4)
     assert base.lip.mu == 0.4
+    assert base.planner.drop_slope is None
     for mu in (0.41, 0.6, 1.0):
-        assert settings(mu) == base
+        cfg = settings(mu)
+        assert cfg.planner.drop_slope == 0.2
+        assert dc.replace(cfg, planner=dc.replace(cfg.planner, drop_slope=None)) == base
     low = settings(0.36)
     assert low.lip.X == pytest.approx(base.lip.X * 0.36 / 0.4, rel=1e-12)
     assert low.lip.mu == pytest.approx(0.36, rel=1e-12)
