@@ -205,12 +205,6 @@ def lip_point(xs, foot_x: float, foot_z: float, prm):
 
 
 @numba.njit(cache=True)
-def com_z(xs) -> float:
-    """The whole-body COM's height, world [m]."""
-    return com_momentum_x(xs, 0.0, 0.0)[1]
-
-
-@numba.njit(cache=True)
 def drop_lip_point(xs, foot_x: float, foot_z: float, prm):
     """(x, xdot) of the COM in S while its height moves (a drop landing's descent or the rise
     after it): xdot = (L_y / m + x zdot) / z, which is L_y / (m z0) at constant height z0."""
@@ -230,7 +224,9 @@ def drop_slope(e, X_step, L, e_target, z0, g, x_d, q_max) -> float:
     from x_d is q (X_step - x_d) / 2 deep, regained over L). The new leg, along
     d = (-L, z0) / l, stops the velocity's component along it: the horizontal speed keeps
     1 - kappa, kappa = |d_x| (p + q) / (d_z + p |d_x|); kappa from the target,
-    (1 - kappa)^2 xdot_X^2 = 2 e_target + g L^2 / z0, gives q."""
+    (1 - kappa)^2 xdot_X^2 = 2 e_target + g L^2 / z0, gives q. (A point-mass model of the
+    collision at the touchdown: the swing source starts the rise only once the weight
+    transfer ends, a few cm later, so the collision acts at a slightly steeper leg.)"""
     v2 = 2.0 * e + g * X_step * X_step / z0
     want = 2.0 * e_target + g * L * L / z0
     if v2 <= want or L <= 0.0:

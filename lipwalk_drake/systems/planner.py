@@ -18,7 +18,10 @@ far as the swing foot can still get and stop before the trigger. (3) the
 weight transfer (``transfer_hold``) ends once the new stance foot carries
 ``swing.transfer_min_force``; (4) ``swing.retime``: the swing curve's phase deficit delta grows
 while the swing foot lags more than ``retime_lag`` behind the curve, and a touchdown counts on the
-re-timed phase.
+re-timed phase; (5) ``planner.drop_slope``: while a step is clamped at its longest and the
+energy cannot come down to the target, the drop landing's descent and its slope
+(:func:`lipwalk_drake.control.planner_law.drop_slope`), the touchdown's COM height, x and
+path slope, and where the weight transfer ends (the rise starts there).
 
 As a Drake system: the state is the one discrete vector, changed only by the periodic update
 event, which is one call of the compiled kernel

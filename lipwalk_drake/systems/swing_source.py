@@ -8,6 +8,10 @@ LIP's xddot = g x / z0. The slopes dP/dx and d2P/dx2 are output as well, for a c
 tracks y = P - P_des(x(q)) (virtual constraints). With ``swing.retime`` the curves follow the
 re-timed phase sigma = s - delta of the planner (x - delta (X_step - x_start), moving at kappa
 xdot), and their slopes scale with kappa and kappa^2.
+With ``planner.drop_slope`` the COM height target is a function of the COM's x in S too
+while the planner's drop or rise flag is set (:func:`lipwalk_drake.control.swing_law`'s
+``_height_targets``: the descent into a drop landing, the landing path through the weight
+transfer, the rise back to com_height), with its slopes for the controller's Jacobian.
 
 As a Drake system: no state; the targets are computed once per context, by the ``targets``
 output port (prerequisites: both inputs and the time; the controller's input, so the loop's
