@@ -202,8 +202,8 @@ class PlannerConfig:
     # touchdown's own ratio L/z0 = 0.35, and mu_plan keeps only 12 % beyond that ratio (at
     # mu = 0.4 the eight paper cases slid 2.4-20 mm with it), so the paper's cases run without
     # it; on such floors it spends friction beyond mu_design. With the COM LIP and the COM
-    # height task only. Measured on held-out suites 2038-2042: 390 of 413 pass with it and
-    # without it, falls 12 -> 4 (docs/history.md, "The drop landing").
+    # height task only. Measured on held-out suites 2038-2044: 558 -> 561 of 591 pass, falls
+    # 17 -> 6 (docs/history.md, "The drop landing").
     drop_slope: float | None = completion(0.2, paper=None)
 
 
