@@ -10,7 +10,6 @@ import random
 import numpy as np
 import pytest
 
-from lipwalk_drake import model
 from lipwalk_drake.control import planner_law as pl
 from lipwalk_drake.control import swing_law as sl
 from lipwalk_drake.lip import GRAVITY
@@ -62,25 +61,11 @@ def test_the_slope_brings_the_energy_after_the_collision_to_the_target() -> None
     assert min(inside, capped, none) > 100  # every branch was exercised
 
 
-def test_the_collision_impulse_is_along_the_leg_so_inside_the_cone_of_its_slope() -> None:
-    """The impulse acts along the leg: its ratio |horizontal| / vertical is L / z0, whatever
-    the slope (the friction the collision needs is the LIP touchdown's own)."""
-    for q in (0.05, 0.1, 0.2):
-        ell = math.hypot(0.2, Z0)
-        _, lam = _collision_speed_ratio(q, 0.2, Z0, 1.0)
-        assert (lam * 0.2 / ell) / (lam * Z0 / ell) == pytest.approx(0.2 / Z0)
-
-
 def _targets(x: float, plan: np.ndarray, z0: float = Z0) -> tuple[float, float, float]:
     """The height row (target, d/dx, d2/dx2) of the swing kernel's drop curve with the COM at x
-    in S (the stance foot placed so that the Table 2 COM is at x)."""
-    xs = np.zeros(2 * model.NQ)
-    xs[: model.NQ] = model.table2_positions()
-    cx = sl.phase_state(xs, 0.0, True)[0]
-    p = plan.copy()
-    p[pl.S_FOOT_X] = cx - x
+    in S."""
     out = np.zeros(sl.TARGETS_SIZE)
-    sl._height_targets(xs, p, z0, p[pl.S_DROP_Q], out)
+    sl._height_targets(x, plan, z0, plan[pl.S_DROP_Q], out)
     return out[0 + 1], out[12 + 1], out[16 + 1]
 
 
@@ -160,8 +145,7 @@ def test_used_only_on_floors_with_more_friction_than_the_plan_counts_on() -> Non
     for mu, on in ((0.35, False), (0.4, False), (0.41, True), (0.8, True)):
         sc = load_scenario("paper_edes05", ["planner.drop_slope=0.2", f"contact.mu={mu}"])
         assert (walking_config_of(sc).planner.drop_slope == 0.2) == on, mu
-    sc = load_scenario("paper_edes05", ["planner.drop_slope=0.2", "contact.mu=0.8"])
-    assert walking_config_of(sc).planner.drop_slope == 0.2
+        assert on or walking_config_of(sc).planner.drop_slope is None
     hip = load_scenario(
         "paper_edes05", ["planner.drop_slope=0.2", "contact.mu=0.8", "controller.height_task=hip"]
     )

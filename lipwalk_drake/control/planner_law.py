@@ -197,20 +197,15 @@ def swing_foot_x(q, stance: int) -> float:
 @numba.njit(cache=True)
 def lip_point(xs, foot_x: float, foot_z: float, prm):
     """LipState.with_com_velocity: (x, xdot) of the LIP point in S and the COM's horizontal
-    velocity (NaN with the hip)."""
+    velocity (NaN with the hip); then the xdot a moving COM height gives (a drop landing's
+    descent or the rise after it), (L_y / m + x zdot) / z, which is L_y / (m z0) at constant
+    height z0, and the COM's height in S and vertical velocity (NaN with the hip)."""
     if prm[P_COM] == 0.0:
-        return xs[_QX] - foot_x, xs[_NQ + _QX], math.nan
-    cx, _, cvx, _, ly = com_momentum_x(xs, foot_x, foot_z)
-    return cx - foot_x, ly / (prm[P_MASS] * prm[P_Z0]), cvx
-
-
-@numba.njit(cache=True)
-def drop_lip_point(xs, foot_x: float, foot_z: float, prm):
-    """(x, xdot) of the COM in S while its height moves (a drop landing's descent or the rise
-    after it): xdot = (L_y / m + x zdot) / z, which is L_y / (m z0) at constant height z0."""
-    cx, cz, _, cvz, ly = com_momentum_x(xs, foot_x, foot_z)
+        return xs[_QX] - foot_x, xs[_NQ + _QX], math.nan, math.nan, math.nan, math.nan
+    cx, cz, cvx, cvz, ly = com_momentum_x(xs, foot_x, foot_z)
     x = cx - foot_x
-    return x, (ly / prm[P_MASS] + x * cvz) / (cz - foot_z)
+    xd_moving = (ly / prm[P_MASS] + x * cvz) / (cz - foot_z)
+    return x, ly / (prm[P_MASS] * prm[P_Z0]), cvx, xd_moving, cz - foot_z, cvz
 
 
 @numba.njit(cache=True)
@@ -335,7 +330,7 @@ def planner_update(state, xs, forces, e_target: float, now: float, prm, out) -> 
     z0, g, X = prm[P_Z0], prm[P_G], prm[P_X]
     lo, hi = prm[P_LO], prm[P_HI]
     stance = int(s[S_STANCE])
-    x, xd, com_vx = lip_point(xs, s[S_FOOT_X], s[S_FOOT_Z], prm)
+    x, xd, com_vx, xd_moving, cz, cvz = lip_point(xs, s[S_FOOT_X], s[S_FOOT_Z], prm)
     X_step = s[S_X_STEP]
     x_acc = x
     retime = prm[P_RETIME] != 0.0
@@ -360,7 +355,7 @@ def planner_update(state, xs, forces, e_target: float, now: float, prm, out) -> 
         ox, oz = (lx, lz) if stance == _LEFT else (rx, rz)
         s[S_STANCE] = new
         s[S_FOOT_X], s[S_FOOT_Z] = nx, nz
-        x, xd, _ = lip_point(xs, nx, nz, prm)
+        x, xd, cvx, xd_moving, cz, cvz = lip_point(xs, nx, nz, prm)
         s[S_X_START] = x
         s[S_HOLD] = 1.0 if prm[P_TRANSFER_MIN_FORCE] == prm[P_TRANSFER_MIN_FORCE] else 0.0
         s[S_L_PREV] = -x if prm[P_MEASURED_PREV] != 0.0 else s[S_L_DES]
@@ -374,17 +369,18 @@ def planner_update(state, xs, forces, e_target: float, now: float, prm, out) -> 
             s[S_RISE] = s[S_DROP]
             s[S_DROP] = 0.0
             s[S_DROP_Q] = 0.0
-            cx_, cz_, cvx_, cvz_, _ = com_momentum_x(xs, nx, nz)
-            s[S_Z_TD] = cz_ - nz
+            s[S_Z_TD] = cz
             s[S_X_TD] = x
-            s[S_TD_SLOPE] = cvz_ / cvx_ if cvx_ > 0.1 else 0.0
+            # the landing path's slope; a COM barely moving forward (a catch step's landing)
+            # has none worth following
+            s[S_TD_SLOPE] = cvz / cvx if cvx > 0.1 else 0.0
     elif s[S_POST_CATCH] > 0.0 and x < s[S_X_START]:
         s[S_X_START] = x
     x_start = s[S_X_START]
     ph = (x - x_start) / (X - x_start) if X > x_start else 1.0
     drop_on = prm[P_DROP] == prm[P_DROP]
     if drop_on and (s[S_RISE] > 0.0 or s[S_DROP] > 0.0):
-        x, xd = drop_lip_point(xs, s[S_FOOT_X], s[S_FOOT_Z], prm)
+        xd = xd_moving
     e = orbit_energy(x, xd, z0, g)
     freeze = prm[P_FREEZE]
     if switch or freeze != freeze or ph < freeze:
@@ -428,9 +424,8 @@ def planner_update(state, xs, forces, e_target: float, now: float, prm, out) -> 
                 s[S_HOLD] = 0.0
                 if s[S_RISE] > 0.0:
                     # the rise starts where the transfer ends, the landing foot at rest
-                    cx_, cz_, _, _, _ = com_momentum_x(xs, s[S_FOOT_X], s[S_FOOT_Z])
-                    s[S_X_TD] = cx_ - s[S_FOOT_X]
-                    s[S_Z_TD] = cz_ - s[S_FOOT_Z]
+                    s[S_X_TD] = x
+                    s[S_Z_TD] = cz
         s[S_STANCE_FZ] = fz
     if prm[P_CATCH_STEP] != 0.0:
         _catch(s, xs, x, xd, switch, now, prm)

@@ -75,14 +75,16 @@ def phase_state(xs, foot_x: float, com: bool):
 
 
 @numba.njit(cache=True)
-def _height_targets(xs, plan, z0: float, q: float, out) -> None:
+def _height_targets(x: float, plan, z0: float, q: float, out) -> None:
     """The COM height target (in S, ``z0`` the constant one) of a drop landing
     (planner.drop_slope) with its slope terms, a function of the COM's x in S. After a drop
     touchdown (``rise``): z0 - d (x / x_td)^2 for x_td <= x <= 0, d the COM's height below z0
     at the touchdown, so it is back at z0 over the foot with zero slope. While a drop descends
     (``drop``) from x_d: z0 - q (x - x_d)^2 / (2 (X_step - x_d)), which reaches the trigger
-    descending at slope -q (``q`` the planner's drop_slope state)."""
-    x = phase_state(xs, plan[pl.S_FOOT_X], True)[0]
+    descending at slope -q (``q`` the planner's drop_slope state). Inside the weight transfer
+    after a drop touchdown the COM goes on along its landing path, z_td + k (x - x_td), and the
+    rise starts from where the transfer ended (the planner moves x_td, z_td there). ``x``: the
+    COM's x in S [m] (not re-timed)."""
     z, z1, z2 = z0, 0.0, 0.0
     xt = plan[pl.S_X_TD]
     if plan[pl.S_RISE] > 0.0 and plan[pl.S_HOLD] > 0.0:
@@ -117,6 +119,7 @@ def swing_targets(xs, plan, now: float, prm, out) -> None:
     z0, g, height = prm[P_Z0], prm[P_G], prm[P_HEIGHT]
     X_step, x_start = plan[pl.S_X_STEP], plan[pl.S_X_START]
     x, xd = phase_state(xs, plan[pl.S_FOOT_X], prm[P_COM] != 0.0)
+    x_lip = x  # the LIP point's own x (the drop landing's height curve is in it)
     xdd = g * x / z0  # LIP, eq (2)
     kap = 1.0
     if prm[P_RETIME] != 0.0:
@@ -126,7 +129,7 @@ def swing_targets(xs, plan, now: float, prm, out) -> None:
             xd, xdd = kap * xd, kap * xdd
     out[_PD + _Y] = height
     if prm[P_DROP] == prm[P_DROP] and (plan[pl.S_RISE] > 0.0 or plan[pl.S_DROP] > 0.0):
-        _height_targets(xs, plan, height, plan[pl.S_DROP_Q], out)
+        _height_targets(x_lip, plan, height, plan[pl.S_DROP_Q], out)
     t_td = plan[pl.S_T_TD]
     in_transfer = t_td >= 0.0 and now - t_td < prm[P_TRANSFER]
     if in_transfer or plan[pl.S_HOLD] > 0.0:
